@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs vc3d's build and test dependencies from Debian's packages, only when some are missing.
+# Run as root (or with sudo available). Idempotent: a second run does nothing.
+set -euo pipefail
+packages=(
+  build-essential cmake ccache pkg-config
+  libpcl-dev libcgal-dev libeigen3-dev libflann-dev libnanoflann-dev
+  libopencv-dev libtorch-dev libopenblas0-openmp
+  libboost-test-dev libgif-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}" >&2
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null

@@ -1,0 +1,75 @@
+#include "vc3d/common/atomic_file.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <boost/test/unit_test.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string read_all(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct TempDir {
+  fs::path path = fs::temp_directory_path() / ("vc3d_atomic_" + std::to_string(::getpid()));
+  TempDir() { fs::create_directories(path); }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+std::size_t entries(const fs::path& dir) {
+  return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_SUITE(atomic_file)
+
+BOOST_AUTO_TEST_CASE(writes_exact_bytes_and_creates_parents) {
+  TempDir dir;
+  const fs::path target = dir.path / "a" / "b" / "out.bin";
+  const std::string bytes("x\0y\n", 4);
+  vc3d::write_text_atomically(target, bytes);
+  BOOST_TEST(read_all(target) == bytes);
+  BOOST_TEST(entries(target.parent_path()) == 1u);  // no temporary left behind
+}
+
+BOOST_AUTO_TEST_CASE(failed_writer_leaves_old_file_and_no_temporary) {
+  TempDir dir;
+  const fs::path target = dir.path / "out.txt";
+  vc3d::write_text_atomically(target, "old");
+  BOOST_CHECK_THROW(vc3d::write_atomically(target,
+                                           [](const fs::path& tmp) {
+                                             std::ofstream(tmp) << "half";
+                                             throw std::runtime_error("writer failed");
+                                           }),
+                    std::runtime_error);
+  BOOST_TEST(read_all(target) == "old");
+  BOOST_TEST(entries(dir.path) == 1u);
+}
+
+BOOST_AUTO_TEST_CASE(temporary_keeps_the_extension) {
+  TempDir dir;
+  fs::path seen;
+  vc3d::write_atomically(dir.path / "image.png", [&](const fs::path& tmp) {
+    seen = tmp;
+    std::ofstream(tmp) << "png";
+  });
+  BOOST_TEST(seen.extension() == ".png");
+  BOOST_TEST(seen.parent_path() == dir.path);
+}
+
+BOOST_AUTO_TEST_CASE(writer_that_writes_nothing_is_an_error) {
+  TempDir dir;
+  BOOST_CHECK_THROW(vc3d::write_atomically(dir.path / "x.txt", [](const fs::path&) {}),
+                    std::runtime_error);
+  BOOST_TEST(!fs::exists(dir.path / "x.txt"));
+}
+
+BOOST_AUTO_TEST_SUITE_END()

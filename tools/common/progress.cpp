@@ -1,0 +1,48 @@
+#include "progress.h"
+
+#include <cstdio>
+#include <iostream>
+
+#include <unistd.h>
+
+namespace vc3d::tools {
+
+Progress::Progress(std::string label, std::size_t total)
+    : label_(std::move(label)),
+      total_(total),
+      tty_(::isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
+
+void Progress::update(std::size_t done, const std::string& message) {
+  const auto now = std::chrono::steady_clock::now();
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const int decile = total_ ? static_cast<int>(10 * done / total_) : -1;
+  if (tty_) {
+    if (now - last_ < std::chrono::milliseconds(100) && done != total_) return;
+  } else if (total_ ? decile == last_decile_ : now - last_ < std::chrono::seconds(5)) {
+    return;
+  }
+  last_ = now;
+  last_decile_ = decile;
+  char line[256];
+  if (total_) {
+    const double eta = done ? elapsed * (double(total_) / done - 1.0) : 0.0;
+    std::snprintf(line, sizeof line, "%s: %zu/%zu (%3.0f%%) %.1fs elapsed, eta %.1fs", label_.c_str(),
+                  done, total_, 100.0 * done / total_, elapsed, eta);
+  } else {
+    std::snprintf(line, sizeof line, "%s: %zu done, %.1fs elapsed", label_.c_str(), done, elapsed);
+  }
+  std::cerr << (tty_ ? "\r\033[K" : "") << line << (message.empty() ? "" : "  ") << message
+            << (tty_ ? "" : "\n") << std::flush;
+}
+
+void Progress::finish(const std::string& message) {
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  std::cerr << (tty_ ? "\r\033[K" : "") << label_ << ": done in " << elapsed << "s"
+            << (message.empty() ? "" : "  ") << message << "\n"
+            << std::flush;
+}
+
+}  // namespace vc3d::tools

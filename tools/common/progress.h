@@ -1,0 +1,27 @@
+#pragma once
+// Progress on stderr for long work: a rewritten line on a terminal, a line every ~10% otherwise.
+
+#include <chrono>
+#include <cstddef>
+#include <string>
+
+namespace vc3d::tools {
+
+class Progress {
+ public:
+  /// `label` prefixes every line; `total` is the number of steps (0: unknown).
+  Progress(std::string label, std::size_t total);
+  /// Reports `done` steps finished, with an optional message (e.g. "loss 0.012").
+  void update(std::size_t done, const std::string& message = "");
+  /// Ends the line.
+  void finish(const std::string& message = "");
+
+ private:
+  std::string label_;
+  std::size_t total_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_, last_;
+  int last_decile_ = -1;
+};
+
+}  // namespace vc3d::tools
