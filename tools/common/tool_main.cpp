@@ -21,6 +21,22 @@ std::string one_line(std::string text) {
   return text;
 }
 
+// The command line of this process, recorded by tool_main for command.txt.
+std::string& command_line() {
+  static std::string line;
+  return line;
+}
+
+std::string shell_quote(const std::string& arg) {
+  if (!arg.empty() && arg.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                            "0123456789-_./=:,+@") == std::string::npos) {
+    return arg;
+  }
+  std::string quoted = "'";
+  for (char c : arg) quoted += (c == '\'' ? std::string("'\\''") : std::string(1, c));
+  return quoted + "'";
+}
+
 }  // namespace
 
 void add_common_options(CLI::App& app, CommonOptions& options, bool config_required,
@@ -47,6 +63,9 @@ Config load_config(const CommonOptions& options, const std::string& fallback_yam
 
 void write_resolved_config(const CommonOptions& options, const Config& config) {
   write_text_atomically(options.output_dir / "config.yaml", config.to_yaml());
+  if (!command_line().empty()) {
+    write_text_atomically(options.output_dir / "command.txt", command_line() + "\n");
+  }
 }
 
 std::filesystem::path data_path(const std::string& relative) {
@@ -71,6 +90,12 @@ int configure_threads(int requested) {
 
 int tool_main(CLI::App& app, int argc, char** argv, const std::function<int()>& run) {
   const std::string name = app.get_name();
+  command_line().clear();
+  for (int i = 0; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (i == 0) arg = std::filesystem::path(arg).filename().string();
+    command_line() += (i ? " " : "") + shell_quote(arg);
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -40,7 +40,8 @@ void add_common_options(CLI::App& app, CommonOptions& options, bool config_requi
 /// Throws UsageError for a missing or malformed file or a malformed override.
 Config load_config(const CommonOptions& options, const std::string& fallback_yaml = "");
 
-/// Creates the output folder and writes `config` to <output_dir>/config.yaml atomically.
+/// Creates the output folder and writes `config` to <output_dir>/config.yaml atomically, and the
+/// tool's command line (as tool_main saw it) to <output_dir>/command.txt for the report.
 /// Call after every key the tool reads has been read (so defaults are recorded) and after
 /// Config::check_all_used().
 void write_resolved_config(const CommonOptions& options, const Config& config);
