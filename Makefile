@@ -3,10 +3,13 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build demo demo-quick test clean
+.PHONY: deps test-deps configure build demo demo-quick test clean
 
 deps:
 	@bash scripts/install-deps.sh
+
+test-deps:
+	@bash scripts/install-deps.sh --test
 
 $(BUILD)/CMakeCache.txt:
 	@$(MAKE) --no-print-directory deps
@@ -23,7 +26,7 @@ demo: build
 demo-quick: build
 	@VC3D_DEMO_QUICK=1 bash scripts/demo.sh $(BUILD) outputs-quick
 
-test: build
+test: test-deps build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
 clean:

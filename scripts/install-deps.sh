@@ -1,13 +1,21 @@
 #!/usr/bin/env bash
 # Installs vc3d's build and test dependencies from Debian's packages, only when some are missing.
 # Run as root (or with sudo available). Idempotent: a second run does nothing.
+# Usage: install-deps.sh [--test]   (--test adds what the test suite needs: Chromium for the
+# report's browser test)
 set -euo pipefail
 packages=(
   build-essential cmake ccache pkg-config
   libpcl-dev libcgal-dev libeigen3-dev libflann-dev libnanoflann-dev
   libopencv-dev libtorch-dev libopenblas0-openmp
   libboost-test-dev libgif-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libcmark-gfm-dev libcmark-gfm-extensions-dev
 )
+# The report inlines three.js and Chart.js from the npm registry: Node.js and npm are needed.
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
+if [ "${1:-}" = "--test" ]; then
+  packages+=(chromium)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
