@@ -22,3 +22,18 @@ else()
   message(WARNING "node or /usr/bin/chromium missing: the report's browser test is not registered "
                   "(make test installs Chromium)")
 endif()
+
+# The README's first command in its quick form: every demo step on its embedded default with a
+# small budget, then the report, then the browser test on that report.
+add_test(NAME demo.quick
+  COMMAND ${CMAKE_COMMAND} -E env VC3D_DEMO_QUICK=1
+          bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/demo-quick
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(demo.quick PROPERTIES FIXTURES_SETUP demo_report TIMEOUT 1200 RUN_SERIAL TRUE)
+if(VC3D_NODE AND EXISTS /usr/bin/chromium)
+  add_test(NAME demo.browser
+    COMMAND ${VC3D_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.cjs
+            ${PROJECT_BINARY_DIR}/report-web/node_modules/playwright-core
+            ${PROJECT_BINARY_DIR}/demo-quick/report/index.html ${PROJECT_BINARY_DIR}/demo-quick/screenshot.png)
+  set_tests_properties(demo.browser PROPERTIES FIXTURES_REQUIRED demo_report TIMEOUT 180)
+endif()
