@@ -1,0 +1,48 @@
+#pragma once
+// PLY input and output for point clouds (positions, normals, colours) and triangle meshes.
+// Reading accepts ASCII and binary (little or big endian) files with float or double (or any
+// integer) properties; writing produces ASCII or binary little-endian files, atomically.
+
+#include <filesystem>
+
+#include "vc3d/geometry/types.h"
+
+namespace vc3d::geometry {
+
+/// Options of read_ply_points.
+struct PlyReadOptions {
+  bool require_normals = false;  // throw when the file has no nx/ny/nz properties
+  bool normalise_normals = true; // rescale every normal to unit length (zero normals throw)
+};
+
+/// Options of write_ply_points / write_ply_mesh.
+struct PlyWriteOptions {
+  bool binary = true;    // binary_little_endian; false writes ASCII
+  bool float32 = false;  // store coordinates and normals as float instead of double
+};
+
+/// Reads the vertices of a PLY file: x/y/z, and nx/ny/nz and red/green/blue when present
+/// (colours are mapped from 8-bit to [0, 1]). Faces, if any, are ignored.
+/// The header is checked against the file size before any data is read, so a header that claims
+/// more data than the file holds (or a truncated file) fails without allocating what it claims.
+/// Throws std::runtime_error when the file cannot be opened, is not a PLY file, is truncated or
+/// lacks x/y/z; std::invalid_argument for a non-finite value, a zero normal, or missing normals
+/// when options.require_normals is set.
+PointCloud read_ply_points(const std::filesystem::path& path, const PlyReadOptions& options = {});
+
+/// Reads a triangle mesh (vertex x/y/z and face vertex_indices; polygons are fan-triangulated).
+/// Throws as read_ply_points, plus std::runtime_error when the file has no faces and
+/// std::invalid_argument when a face index is out of range.
+TriangleMesh read_ply_mesh(const std::filesystem::path& path);
+
+/// Writes a point cloud (normals and colours when present) atomically.
+/// Throws std::invalid_argument for an inconsistent cloud, std::runtime_error on IO failure.
+void write_ply_points(const std::filesystem::path& path, const PointCloud& cloud,
+                      const PlyWriteOptions& options = {});
+
+/// Writes a triangle mesh atomically (faces as `list uchar int vertex_indices`).
+/// Throws std::invalid_argument for an inconsistent mesh, std::runtime_error on IO failure.
+void write_ply_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
+                    const PlyWriteOptions& options = {});
+
+}  // namespace vc3d::geometry
