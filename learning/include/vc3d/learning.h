@@ -1,0 +1,7 @@
+#pragma once
+// vc3d::learning: point-set distances as libtorch ops, the cube dataset and single image to
+// point cloud. Umbrella header; docs/learning.md has the overview.
+#include "vc3d/learning/chamfer_distance.h"
+#include "vc3d/learning/f_score.h"
+#include "vc3d/learning/hausdorff_distance.h"
+#include "vc3d/learning/nearest_neighbors.h"
