@@ -12,6 +12,8 @@ vc3d_add_library(rendering
     src/volume_renderer.cpp
     src/sdf_scene.cpp
     src/image_io.cpp
+    src/point_splat.cpp
+    src/fit_views.cpp
   PUBLIC vc3d::common torch
   PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX)
 target_include_directories(vc3d_rendering PRIVATE ${OpenCV_INCLUDE_DIRS})

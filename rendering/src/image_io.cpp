@@ -152,6 +152,12 @@ void write_gif(const std::filesystem::path& path, const std::vector<torch::Tenso
     if (EGifCloseFile(raw, &error) != GIF_OK) {
       throw std::runtime_error(gif_error("write_gif: cannot finish", path, error));
     }
+    // giflib creates its file with mode 0600; give it the usual rw-r--r--.
+    std::error_code ec;
+    std::filesystem::permissions(tmp,
+                                 std::filesystem::perms::owner_read | std::filesystem::perms::owner_write |
+                                     std::filesystem::perms::group_read | std::filesystem::perms::others_read,
+                                 ec);
   });
 }
 

@@ -3,7 +3,9 @@
 
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/compositing.h"
+#include "vc3d/rendering/fit_views.h"
 #include "vc3d/rendering/image_io.h"
+#include "vc3d/rendering/point_splat.h"
 #include "vc3d/rendering/rays.h"
 #include "vc3d/rendering/sampler.h"
 #include "vc3d/rendering/sdf_scene.h"

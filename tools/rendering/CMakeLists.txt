@@ -1,0 +1,1 @@
+vc3d_add_tool(vc3d-render SOURCES vc3d_render.cpp LIBS vc3d::rendering)
