@@ -15,6 +15,8 @@
 namespace fs = std::filesystem;
 using namespace vc3d::report;
 
+BOOST_TEST_DONT_PRINT_LOG_VALUE(vc3d::report::Section)
+
 namespace {
 
 std::string read_all(const fs::path& p) {

@@ -178,6 +178,7 @@ bool is_image(const fs::path& p) {
 // ---------------------------------------------------------------- page assembly
 
 struct Page {
+  explicit Page(const ReportOptions& o) : options(o) {}
   const ReportOptions& options;
   std::ostringstream html, md, data;  // data: the <script type="application/json"> blocks
   ReportSummary summary;
@@ -615,15 +616,19 @@ ReportSummary build_report(const ReportOptions& options) {
   fs::create_directories(options.output_dir, ec);
   if (ec) throw std::runtime_error("cannot create '" + options.output_dir.string() + "': " + ec.message());
 
-  Page page{options};
+  Page page(options);
   page.md << "# " << options.title << "\n\n";
-  page.html << "<nav>";
-  for (const auto& info : sections()) page.html << "<a href=\"#" << info.anchor << "\">" << info.title << "</a>";
-  page.html << "<a href=\"#theory\">Theory answers</a></nav>\n<main>\n";
-
   fs::path common_root = options.runs.size() == 1 ? options.runs.front() : fs::path();
   std::map<Section, std::vector<const Run*>> by_section;
   for (const auto& run : runs) by_section[run.section].push_back(&run);
+
+  page.html << "<nav>";
+  for (const auto& info : sections()) {
+    if (by_section.count(info.section) || *info.how_to_make) {
+      page.html << "<a href=\"#" << info.anchor << "\">" << info.title << "</a>";
+    }
+  }
+  page.html << "<a href=\"#theory\">Theory answers</a></nav>\n<main>\n";
 
   for (const auto& info : sections()) {
     const auto it = by_section.find(info.section);
