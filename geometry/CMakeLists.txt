@@ -1,12 +1,27 @@
 # vc3d::geometry: point clouds, PLY IO, MLS implicit surfaces, meshing, reference reconstructions
 # and quality metrics. Public dependency: Eigen (and vc3d::common); PCL, CGAL, VTK, nanoflann and
 # OpenCV stay PRIVATE, each included by the one translation unit that needs it.
-find_package(PCL 1.10 REQUIRED COMPONENTS common io)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree features surface)
+find_package(CGAL REQUIRED)
+include(CGAL_Eigen3_support)
+find_package(nanoflann REQUIRED)
 set(VC3D_GEOMETRY_SOURCES
-  src/ply_io.cpp)
+  src/ply_io.cpp
+  src/grid.cpp
+  src/offset_constraints.cpp
+  src/mls_implicit.cpp
+  src/marching_cubes.cpp
+  src/cgal_mesher.cpp
+  src/mesh_quality.cpp
+  src/normals.cpp
+  src/reference_reconstruction.cpp
+  src/cgal_poisson.cpp
+  src/pcl_reconstruction.cpp
+  src/reconstruct.cpp)
 vc3d_add_library(geometry
   SOURCES ${VC3D_GEOMETRY_SOURCES}
   PUBLIC Eigen3::Eigen vc3d::common
-  PRIVATE ${PCL_LIBRARIES})
+  PRIVATE ${PCL_LIBRARIES} nanoflann::nanoflann OpenMP::OpenMP_CXX CGAL::CGAL
+    CGAL::Eigen3_support)
 target_include_directories(vc3d_geometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(vc3d_geometry PRIVATE ${PCL_DEFINITIONS})

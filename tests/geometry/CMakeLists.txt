@@ -1,4 +1,5 @@
 vc3d_add_test_suite(vc3d_geometry_tests
-  SOURCES main.cpp ply_io_test.cpp
+  SOURCES main.cpp ply_io_test.cpp offset_constraints_test.cpp mls_implicit_test.cpp
+    marching_cubes_test.cpp
   LIBS vc3d::geometry
-  SUITES ply_io)
+  SUITES ply_io offset_constraints mls_implicit marching_cubes_suite)

@@ -1,0 +1,76 @@
+#pragma once
+// Moving least squares (MLS) implicit function from offset constraints (course Problem 3-2;
+// Shen, O'Brien and Shewchuk 2004; Levin 1998), evaluated on a narrow band of a regular grid.
+
+#include "vc3d/geometry/grid.h"
+#include "vc3d/geometry/offset_constraints.h"
+
+namespace vc3d::geometry {
+
+/// Weight theta(r) of a constraint at distance r from the evaluation point, support h.
+enum class MlsWeight {
+  wendland,  ///< (1 - r/h)^4 (4 r/h + 1) for r < h, else 0 (Wendland 1995, C2, compact)
+  gaussian,  ///< exp(-(r / (h / 2))^2) for r < h, else 0 (truncated at the support)
+};
+
+/// How the constraints used at an evaluation point are chosen.
+enum class MlsNeighbours {
+  radius,  ///< every constraint within the support radius h
+  knn,     ///< the k nearest constraints; h = 1.01 x the distance of the k-th
+};
+
+/// Options of mls_evaluate / mls_implicit_grid.
+struct MlsOptions {
+  int degree = 1;                             // polynomial basis degree: 0 (1 term), 1 (4), 2 (10)
+  MlsWeight weight = MlsWeight::wendland;     // weight function theta
+  MlsNeighbours neighbours = MlsNeighbours::radius;  // radius or k-nearest neighbourhoods
+  double radius = 0.0;      // support h for radius mode; 0: auto, see resolve_mls_radius
+  double radius_spacing_factor = 5.0;  // auto radius: max(factor x point spacing, 2 voxels)
+  int k = 40;               // neighbours for knn mode
+  int min_neighbours = 0;   // fewer constraints with positive weight -> outside value; 0: 2 x terms
+  double regularisation = 1e-3;  // ridge weight on the non-constant terms, relative to sum(w)
+  double outside_value = 0.0;    // magnitude of the outside value; 0: the support radius h
+  bool narrow_band = true;  // evaluate only blocks near the input points (else every vertex)
+  double band_voxels = 3.0; // band half-width: blocks within this many voxels of an input point
+  int block_size = 4;       // narrow-band block side in vertices (2..32)
+};
+
+/// The number of polynomial terms of a basis degree (1, 4 or 10).
+int mls_basis_size(int degree);
+
+/// The support radius radius-mode MLS uses for these constraints: options.radius when set, else
+/// max(radius_spacing_factor x mean spacing of the zero constraints, 2 x voxel_size).
+double resolve_mls_radius(const OffsetConstraints& constraints, const MlsOptions& options,
+                          double voxel_size);
+
+/// MLS values at query points: f(x) = b(0)^T a(x), a(x) = argmin sum_i theta(|p_i - x|)
+/// (b((p_i - x) / h)^T a - f_i)^2 + lambda sum_{t > 0} a_t^2, with lambda = regularisation x
+/// sum_i theta_i, so coplanar or duplicate neighbourhoods stay well posed (never NaN).
+/// A point with fewer than min_neighbours constraints of positive weight gets the outside value:
+/// outside_value x sign((x - p) . n) for the nearest zero constraint p (normal n = direction to
+/// its outer offset), i.e. positive outside the object and negative inside, so no zero crossing
+/// is created away from the data. OpenMP over queries.
+/// `queries` M x 3 (world). `voxel_size` only matters for the automatic radius (pass the grid's).
+/// Returns M values (units of length; negative inside). Throws std::invalid_argument for bad
+/// options or constraints that are not 3N rows from make_offset_constraints.
+Eigen::VectorXd mls_evaluate(const OffsetConstraints& constraints, const Points& queries,
+                             const MlsOptions& options, double voxel_size);
+
+/// Timing and size report of mls_implicit_grid.
+struct MlsGridStats {
+  double radius = 0;                 ///< support radius used (radius mode) or 0 (knn)
+  std::int64_t active_blocks = 0;    ///< narrow-band blocks evaluated
+  std::int64_t total_blocks = 0;     ///< blocks in the grid
+  std::int64_t evaluated_vertices = 0;
+  std::int64_t outside_vertices = 0; ///< evaluated vertices that got the outside value
+};
+
+/// MLS on the vertices of `grid`. With options.narrow_band, only the blocks whose box lies
+/// within band_voxels x voxel_size of an input point (a zero constraint) are evaluated, which
+/// covers every cell the zero set crosses; the others become tiles holding the outside value of
+/// their centre. Without it every block is evaluated.
+/// Throws as mls_evaluate.
+SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& grid,
+                             const MlsOptions& options, MlsGridStats* stats = nullptr);
+
+}  // namespace vc3d::geometry

@@ -1,0 +1,339 @@
+// MLS implicit function on a narrow band. Written here (no kept library offers MLS with offset
+// constraints and a 0/1/2 basis on a grid); neighbours come from nanoflann's kd-tree.
+#include "vc3d/geometry/mls_implicit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+
+#include "kd_tree.h"
+
+namespace vc3d::geometry {
+namespace {
+
+struct Context {
+  const OffsetConstraints* c = nullptr;
+  Eigen::Index n = 0;            // input points (constraints are 3n)
+  std::unique_ptr<detail::KdTree> all;   // over the 3n constraints
+  Points zero_points;            // the n zero constraints
+  Points zero_normals;           // their orientation (outer offset direction)
+  std::unique_ptr<detail::KdTree> zeros;
+  MlsOptions o;
+  double h = 0;        // radius-mode support
+  double outside = 0;  // outside magnitude
+  int min_nb = 1;
+  int terms = 1;
+};
+
+template <int M>
+inline void basis(const Eigen::Vector3d& d, Eigen::Matrix<double, M, 1>& b) {
+  b(0) = 1.0;
+  if constexpr (M >= 4) {
+    b(1) = d.x();
+    b(2) = d.y();
+    b(3) = d.z();
+  }
+  if constexpr (M >= 10) {
+    b(4) = d.x() * d.x();
+    b(5) = d.y() * d.y();
+    b(6) = d.z() * d.z();
+    b(7) = d.x() * d.y();
+    b(8) = d.x() * d.z();
+    b(9) = d.y() * d.z();
+  }
+}
+
+inline double weight(MlsWeight kind, double r) {  // r = distance / h
+  if (r >= 1.0) return 0.0;
+  if (kind == MlsWeight::wendland) {
+    const double s = 1.0 - r;
+    return s * s * s * s * (4.0 * r + 1.0);
+  }
+  return std::exp(-4.0 * r * r);
+}
+
+// Sign of the outside value: the sum of (x - p_j) . n_j over the kOutsideVotes nearest zero
+// constraints (a smoothed version of Hoppe et al.'s nearest-tangent-plane sign, which is
+// undecided where x lies in the plane of its nearest point, e.g. beside a cube's edge).
+constexpr std::size_t kOutsideVotes = 8;
+
+double outside_value(const Context& ctx, const Eigen::Vector3d& x) {
+  std::size_t idx[kOutsideVotes];
+  double d2[kOutsideVotes];
+  const std::size_t k = std::min<std::size_t>(kOutsideVotes, std::size_t(ctx.zero_points.rows()));
+  nanoflann::KNNResultSet<double, std::size_t> result(k);
+  result.init(idx, d2);
+  ctx.zeros->find(result, x.data());
+  double side = 0;
+  for (std::size_t t = 0; t < result.size(); ++t)
+    side += (x - ctx.zero_points.row(idx[t]).transpose()).dot(ctx.zero_normals.row(idx[t]).transpose());
+  return side >= 0 ? ctx.outside : -ctx.outside;
+}
+
+struct Scratch {
+  std::vector<std::pair<std::size_t, double>> matches;
+  std::vector<std::size_t> idx;
+  std::vector<double> d2;
+};
+
+template <int M>
+double solve(const Context& ctx, const Eigen::Vector3d& x, double h, const std::size_t* idx,
+             const double* d2, std::size_t count, bool& outside) {
+  Eigen::Matrix<double, M, M> A = Eigen::Matrix<double, M, M>::Zero();
+  Eigen::Matrix<double, M, 1> rhs = Eigen::Matrix<double, M, 1>::Zero(), b;
+  double wsum = 0, wf = 0;
+  int used = 0;
+  const double inv_h = 1.0 / h;
+  for (std::size_t t = 0; t < count; ++t) {
+    const double w = weight(ctx.o.weight, std::sqrt(d2[t]) * inv_h);
+    if (!(w > 0)) continue;
+    const Eigen::Index i = static_cast<Eigen::Index>(idx[t]);
+    const Eigen::Vector3d d = (ctx.c->points.row(i).transpose() - x) * inv_h;
+    basis<M>(d, b);
+    const double f = ctx.c->values(i);
+    A.noalias() += (w * b) * b.transpose();
+    rhs.noalias() += (w * f) * b;
+    wsum += w;
+    wf += w * f;
+    ++used;
+  }
+  if (used < ctx.min_nb || !(wsum > 0)) {
+    outside = true;
+    return 0.0;
+  }
+  outside = false;
+  if constexpr (M == 1) {
+    return wf / wsum;
+  } else {
+    for (int t = 1; t < M; ++t) A(t, t) += ctx.o.regularisation * wsum;
+    const Eigen::Matrix<double, M, 1> a = A.ldlt().solve(rhs);
+    if (std::isfinite(a(0))) return a(0);
+    return wf / wsum;  // numerically failed system: fall back to the degree-0 estimate
+  }
+}
+
+double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bool& outside) {
+  const std::size_t* idx;
+  const double* d2;
+  std::size_t count;
+  double h;
+  if (ctx.o.neighbours == MlsNeighbours::radius) {
+    ctx.all->radius(x.data(), ctx.h, s.matches);
+    s.idx.resize(s.matches.size());
+    s.d2.resize(s.matches.size());
+    for (std::size_t t = 0; t < s.matches.size(); ++t) {
+      s.idx[t] = s.matches[t].first;
+      s.d2[t] = s.matches[t].second;
+    }
+    h = ctx.h;
+  } else {
+    ctx.all->knn(x.data(), static_cast<std::size_t>(ctx.o.k), s.idx, s.d2);
+    const double far = s.d2.empty() ? 0.0 : std::sqrt(s.d2.back());
+    h = std::max(1.01 * far, 1e-12 * (1.0 + x.norm()));
+  }
+  idx = s.idx.data();
+  d2 = s.d2.data();
+  count = s.idx.size();
+  double v;
+  switch (ctx.terms) {
+    case 1: v = solve<1>(ctx, x, h, idx, d2, count, outside); break;
+    case 4: v = solve<4>(ctx, x, h, idx, d2, count, outside); break;
+    default: v = solve<10>(ctx, x, h, idx, d2, count, outside); break;
+  }
+  if (outside) v = outside_value(ctx, x);
+  return v;
+}
+
+void check_options(const MlsOptions& o) {
+  auto fail = [](const std::string& what, const std::string& value, const std::string& expected) {
+    throw std::invalid_argument("MLS options: " + what + " = " + value + "; expected " + expected);
+  };
+  if (o.degree < 0 || o.degree > 2) fail("degree", std::to_string(o.degree), "0, 1 or 2");
+  if (!(o.radius >= 0) || !std::isfinite(o.radius)) fail("radius", std::to_string(o.radius), ">= 0");
+  if (!(o.radius_spacing_factor > 0)) fail("radius_spacing_factor", std::to_string(o.radius_spacing_factor), "> 0");
+  if (o.k < 1 || o.k > 10000) fail("k", std::to_string(o.k), "[1, 10000]");
+  if (o.min_neighbours < 0) fail("min_neighbours", std::to_string(o.min_neighbours), ">= 0");
+  if (!(o.regularisation >= 0) || !std::isfinite(o.regularisation))
+    fail("regularisation", std::to_string(o.regularisation), ">= 0");
+  if (!(o.outside_value >= 0) || !std::isfinite(o.outside_value))
+    fail("outside_value", std::to_string(o.outside_value), ">= 0");
+  if (!(o.band_voxels >= 1) || !std::isfinite(o.band_voxels))
+    fail("band_voxels", std::to_string(o.band_voxels), ">= 1");
+  if (o.block_size < 2 || o.block_size > 32) fail("block_size", std::to_string(o.block_size), "[2, 32]");
+}
+
+void check_constraints(const OffsetConstraints& c) {
+  const Eigen::Index rows = c.points.rows();
+  if (rows < 3 || rows % 3 != 0 || c.values.size() != rows || c.epsilon.size() != rows / 3)
+    throw std::invalid_argument("MLS: constraints have " + std::to_string(rows) + " points, " +
+                                std::to_string(c.values.size()) + " values and " +
+                                std::to_string(c.epsilon.size()) +
+                                " epsilons; expected 3N, 3N and N (make_offset_constraints)");
+  if (!c.points.allFinite() || !c.values.allFinite())
+    throw std::invalid_argument("MLS: constraints contain non-finite values");
+}
+
+std::unique_ptr<Context> make_context(const OffsetConstraints& c, const MlsOptions& o,
+                                      double voxel_size) {
+  check_options(o);
+  check_constraints(c);
+  auto ctx = std::make_unique<Context>();
+  ctx->c = &c;
+  ctx->o = o;
+  ctx->n = c.points.rows() / 3;
+  ctx->terms = mls_basis_size(o.degree);
+  ctx->min_nb = o.min_neighbours > 0 ? o.min_neighbours : 2 * ctx->terms;
+  ctx->h = resolve_mls_radius(c, o, voxel_size);
+  ctx->outside = o.outside_value > 0 ? o.outside_value : ctx->h;
+  ctx->all = std::make_unique<detail::KdTree>(c.points);
+  ctx->zero_points = c.points.topRows(ctx->n);
+  ctx->zero_normals.resize(ctx->n, 3);
+  for (Eigen::Index i = 0; i < ctx->n; ++i) {
+    const Eigen::RowVector3d d = c.points.row(ctx->n + i) - c.points.row(i);
+    const double len = d.norm();
+    ctx->zero_normals.row(i) = len > 0 ? Eigen::RowVector3d(d / len) : Eigen::RowVector3d(0, 0, 1);
+  }
+  ctx->zeros = std::make_unique<detail::KdTree>(ctx->zero_points);
+  return ctx;
+}
+
+}  // namespace
+
+int mls_basis_size(int degree) {
+  switch (degree) {
+    case 0: return 1;
+    case 1: return 4;
+    case 2: return 10;
+    default:
+      throw std::invalid_argument("mls_basis_size: degree = " + std::to_string(degree) +
+                                  "; expected 0, 1 or 2");
+  }
+}
+
+double resolve_mls_radius(const OffsetConstraints& constraints, const MlsOptions& options,
+                          double voxel_size) {
+  if (options.radius > 0) return options.radius;
+  const Eigen::Index n = constraints.points.rows() / 3;
+  const double spacing = mean_point_spacing(constraints.points.topRows(n));
+  double h = std::max(options.radius_spacing_factor * spacing, 2.0 * voxel_size);
+  if (!(h > 0)) h = std::max(4.0 * constraints.initial_epsilon, 1e-9);
+  return h;
+}
+
+Eigen::VectorXd mls_evaluate(const OffsetConstraints& constraints, const Points& queries,
+                             const MlsOptions& options, double voxel_size) {
+  const auto ctx = make_context(constraints, options, voxel_size);
+  if (!queries.allFinite()) throw std::invalid_argument("mls_evaluate: queries has non-finite values");
+  Eigen::VectorXd out(queries.rows());
+#pragma omp parallel
+  {
+    Scratch s;
+#pragma omp for schedule(dynamic, 64)
+    for (Eigen::Index q = 0; q < queries.rows(); ++q) {
+      bool outside;
+      out(q) = evaluate_one(*ctx, queries.row(q).transpose(), s, outside);
+    }
+  }
+  return out;
+}
+
+SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& grid,
+                             const MlsOptions& options, MlsGridStats* stats) {
+  if (grid.cells.minCoeff() < 1 || !(grid.voxel_size > 0))
+    throw std::invalid_argument("mls_implicit_grid: grid has cells (" +
+                                std::to_string(grid.cells.x()) + ", " + std::to_string(grid.cells.y()) +
+                                ", " + std::to_string(grid.cells.z()) + ") and voxel size " +
+                                std::to_string(grid.voxel_size) + "; expected >= 1 and > 0");
+  const auto ctx = make_context(constraints, options, grid.voxel_size);
+  SparseGrid out;
+  out.grid = grid;
+  const int B = options.block_size;
+  out.block_size = B;
+  const Eigen::Vector3i nv = grid.vertices();
+  for (int a = 0; a < 3; ++a) out.blocks[a] = (nv[a] + B - 1) / B;
+  const std::int64_t nblocks = std::int64_t(out.blocks.x()) * out.blocks.y() * out.blocks.z();
+  out.block_slot.assign(nblocks, options.narrow_band ? -1 : 0);
+  out.tile_value.assign(nblocks, 0.0);
+
+  // Band: blocks whose box (in vertex space) lies within band_voxels of an input point.
+  const double band = options.band_voxels * grid.voxel_size;
+  std::vector<std::uint8_t> active(nblocks, options.narrow_band ? 0 : 1);
+  if (options.narrow_band) {
+    const Points& p = constraints.points;
+    for (Eigen::Index i = 0; i < ctx->n; ++i) {
+      int lo[3], hi[3];
+      bool inside = true;
+      for (int a = 0; a < 3; ++a) {
+        const double c0 = (p(i, a) + band - grid.origin[a]) / grid.voxel_size;
+        const double c1 = (p(i, a) - band - grid.origin[a]) / grid.voxel_size;
+        if (c0 < 0 || c1 > nv[a] - 1) inside = false;
+        const double u0 = (p(i, a) - band - grid.origin[a]) / grid.voxel_size;
+        const double u1 = (p(i, a) + band - grid.origin[a]) / grid.voxel_size;
+        lo[a] = std::max(0, int(std::floor(u0))) / B;
+        hi[a] = std::min(nv[a] - 1, int(std::ceil(u1))) / B;
+      }
+      if (!inside) continue;  // the support ball misses the grid
+      for (int z = lo[2]; z <= hi[2]; ++z)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+          for (int x = lo[0]; x <= hi[0]; ++x)
+            active[(std::int64_t(z) * out.blocks.y() + y) * out.blocks.x() + x] = 1;
+    }
+  }
+  std::vector<std::int64_t> active_list;
+  for (std::int64_t b = 0; b < nblocks; ++b) {
+    if (active[b]) {
+      out.block_slot[b] = static_cast<std::int32_t>(active_list.size());
+      active_list.push_back(b);
+    } else {
+      out.block_slot[b] = -1;
+    }
+  }
+  const std::int64_t per_block = std::int64_t(B) * B * B;
+  out.values.assign(active_list.size() * per_block, 0.0);
+  std::int64_t outside_count = 0;
+  const std::int64_t total = std::int64_t(active_list.size()) * per_block;
+#pragma omp parallel reduction(+ : outside_count)
+  {
+    Scratch s;
+#pragma omp for schedule(dynamic, 64)
+    for (std::int64_t t = 0; t < total; ++t) {
+      const std::int64_t b = active_list[t / per_block];
+      const int local = int(t % per_block);
+      const int bx = int(b % out.blocks.x()), by = int((b / out.blocks.x()) % out.blocks.y()),
+                bz = int(b / (std::int64_t(out.blocks.x()) * out.blocks.y()));
+      const int i = bx * B + local % B, j = by * B + (local / B) % B, k = bz * B + local / (B * B);
+      if (i >= nv.x() || j >= nv.y() || k >= nv.z()) {
+        out.values[t] = ctx->outside;  // past the grid's last vertex: never read by meshers
+        continue;
+      }
+      bool outside;
+      out.values[t] = evaluate_one(*ctx, grid.position(i, j, k), s, outside);
+      outside_count += outside ? 1 : 0;
+    }
+  }
+  // Tiles: the outside value of the block centre.
+#pragma omp parallel for schedule(dynamic, 64)
+  for (std::int64_t b = 0; b < nblocks; ++b) {
+    if (out.block_slot[b] >= 0) continue;
+    const int bx = int(b % out.blocks.x()), by = int((b / out.blocks.x()) % out.blocks.y()),
+              bz = int(b / (std::int64_t(out.blocks.x()) * out.blocks.y()));
+    const Eigen::Vector3d centre = grid.position(bx * B, by * B, bz * B) +
+                                   0.5 * (B - 1) * grid.voxel_size * Eigen::Vector3d::Ones();
+    out.tile_value[b] = outside_value(*ctx, centre);
+  }
+  if (stats) {
+    stats->radius = options.neighbours == MlsNeighbours::radius ? ctx->h : 0.0;
+    stats->active_blocks = static_cast<std::int64_t>(active_list.size());
+    stats->total_blocks = nblocks;
+    stats->evaluated_vertices = total;
+    stats->outside_vertices = outside_count;
+  }
+  return out;
+}
+
+}  // namespace vc3d::geometry

@@ -1,0 +1,56 @@
+// vc3d-reconstruct: one surface reconstruction of a point cloud, with pictures and metrics.
+#include <iostream>
+
+#include "surface_run.h"
+#include "tool_main.h"
+#include "vc3d/geometry/ply_io.h"
+
+int main(int argc, char** argv) {
+  namespace g = vc3d::geometry;
+  CLI::App app{"vc3d-reconstruct: reconstructs a surface from an oriented point cloud (MLS or a "
+               "reference method) and writes mesh.ply, constraints.ply, PNGs and metrics.json"};
+  vc3d::tools::CommonOptions opts;
+  vc3d::tools::add_common_options(app, opts, /*config_required=*/false, /*output_required=*/true);
+  std::string input, reference, method = "mls", mesher = "marching-cubes";
+  int degree = 1, resolution = 128;
+  app.add_option("--input", input, "Point cloud PLY (default: the shipped bunny)");
+  app.add_option("--degree", degree, "MLS polynomial degree: 0, 1 or 2")->check(CLI::Range(0, 2));
+  app.add_option("--resolution", resolution, "Voxels along the grid's longest side")->check(CLI::Range(2, 1024));
+  app.add_option("--method", method, "mls | cgal-poisson | pcl-poisson | pcl-greedy | pcl-mls-greedy");
+  app.add_option("--mesher", mesher, "marching-cubes | cgal (MLS only)");
+  app.add_option("--reference", reference, "Reference mesh PLY for the quality metrics");
+  return vc3d::tools::tool_main(app, argc, argv, [&] {
+    const int threads = vc3d::tools::configure_threads(opts.threads);
+    auto config = vc3d::tools::load_config(opts, "{}");
+    g::ReconstructOptions options;
+    options.method = g::parse_surface_method(method);
+    options.mesher = g::parse_mesher(mesher);
+    options.mls.degree = degree;
+    options.resolution = resolution;
+    vc3d::tools::surface::read_reconstruct_options(config, options);
+    g::MeshQualityOptions quality;
+    quality.samples = vc3d::tools::surface::read<int>(config, "metrics.samples", quality.samples);
+    quality.seed = vc3d::tools::surface::read<std::uint32_t>(config, "metrics.seed", quality.seed);
+    quality.fscore_fraction = vc3d::tools::surface::read<double>(config, "metrics.fscore_fraction", quality.fscore_fraction);
+    const int image_size = vc3d::tools::surface::read<int>(config, "images.size", 512);
+    if (image_size < 64 || image_size > 4096)
+      throw vc3d::tools::UsageError("images.size = " + std::to_string(image_size) + "; expected [64, 4096]");
+    config.check_all_used();
+    vc3d::tools::write_resolved_config(opts, config);
+
+    const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
+    const g::PointCloud cloud = g::read_ply_points(in);
+    std::optional<g::TriangleMesh> ref;
+    if (!reference.empty()) ref = g::read_ply_mesh(reference);
+    std::cerr << "vc3d-reconstruct: " << cloud.points.rows() << " points from " << in << ", method "
+              << method << ", " << threads << " threads\n";
+    const auto out = vc3d::tools::surface::run_and_write(cloud, options, ref ? &*ref : nullptr, quality,
+                                                         opts.output_dir, image_size);
+    std::cerr << "vc3d-reconstruct: " << out.reconstruction.mesh.faces.rows() << " triangles in "
+              << out.reconstruction.total_seconds << " s";
+    if (out.quality) std::cerr << ", Chamfer " << out.quality->chamfer << " (" << out.quality->chamfer_rel
+                               << " of the diagonal), F-score " << out.quality->fscore;
+    std::cerr << " -> " << opts.output_dir.string() << "\n";
+    return 0;
+  });
+}

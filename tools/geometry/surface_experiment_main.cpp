@@ -1,0 +1,243 @@
+// vc3d-surface-experiment: the course's Problem 3 questions answered by measurement: MLS degrees
+// 0/1/2, a sweep of support and resolution, and every reference method, against a scanned mesh.
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "surface_render.h"
+#include "surface_run.h"
+#include "tool_main.h"
+#include "vc3d/common/atomic_file.h"
+#include "vc3d/geometry/ply_io.h"
+
+namespace {
+
+namespace g = vc3d::geometry;
+namespace s = vc3d::tools::surface;
+
+struct Setting {
+  std::string name;
+  g::ReconstructOptions options;
+  int group = 0;  // 0 MLS degrees, 1 MLS sweep, 2 references
+};
+
+struct Row {
+  Setting setting;
+  s::RunOutputs out;
+};
+
+std::string fmt(double v, const char* f = "%.4g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vc3d-surface-experiment: MLS degrees 0/1/2, a small sweep and every reference "
+               "method against a reference mesh; writes a table, pictures and the answers"};
+  vc3d::tools::CommonOptions opts;
+  vc3d::tools::add_common_options(app, opts, false, true);
+  std::string input, reference;
+  bool quick = false;
+  app.add_option("--input", input, "Oriented point cloud PLY (default: the shipped bunny)");
+  app.add_option("--reference", reference, "Reference mesh PLY (ground truth)")->required();
+  app.add_flag("--quick", quick, "Fewer settings (degrees 0/1/2 at resolution 96, two references)");
+  return vc3d::tools::tool_main(app, argc, argv, [&] {
+    vc3d::tools::configure_threads(opts.threads);
+    auto config = vc3d::tools::load_config(opts, "{}");
+    g::ReconstructOptions base;
+    vc3d::tools::surface::read_reconstruct_options(config, base);
+    base.resolution = vc3d::tools::surface::read<int>(config, "resolution", quick ? 96 : 128);
+    g::MeshQualityOptions quality;
+    quality.samples = vc3d::tools::surface::read<int>(config, "metrics.samples", quick ? 30000 : 100000);
+    quality.seed = vc3d::tools::surface::read<std::uint32_t>(config, "metrics.seed", quality.seed);
+    const int image_size = vc3d::tools::surface::read<int>(config, "images.size", 400);
+    config.check_all_used();
+    vc3d::tools::write_resolved_config(opts, config);
+
+    const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
+    const g::PointCloud cloud = g::read_ply_points(in);
+    const g::TriangleMesh ref = g::read_ply_mesh(reference);
+
+    std::vector<Setting> settings;
+    for (int d = 0; d <= 2; ++d) {
+      Setting st{"mls-d" + std::to_string(d), base, 0};
+      st.options.mls.degree = d;
+      settings.push_back(st);
+    }
+    if (!quick) {
+      auto sweep = [&](const std::string& name, auto edit) {
+        Setting st{name, base, 1};
+        st.options.mls.degree = 1;
+        edit(st.options);
+        settings.push_back(st);
+      };
+      sweep("mls-d1-r3s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 3; });
+      sweep("mls-d1-r8s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 8; });
+      sweep("mls-d2-r8s", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.mls.radius_spacing_factor = 8; });
+      sweep("mls-d1-knn20", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 20; });
+      sweep("mls-d1-knn60", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 60; });
+      sweep("mls-d1-gauss", [](g::ReconstructOptions& o) { o.mls.weight = g::MlsWeight::gaussian; });
+      sweep("mls-d1-res64", [](g::ReconstructOptions& o) { o.resolution = 64; });
+      sweep("mls-d1-res256", [](g::ReconstructOptions& o) { o.resolution = 256; });
+      sweep("mls-d1-cgal-mesher", [](g::ReconstructOptions& o) { o.mesher = g::Mesher::cgal; });
+    }
+    std::vector<g::SurfaceMethod> refs = {g::SurfaceMethod::cgal_poisson, g::SurfaceMethod::pcl_greedy};
+    if (!quick) {
+      refs.push_back(g::SurfaceMethod::pcl_poisson);
+      refs.push_back(g::SurfaceMethod::pcl_mls_greedy);
+    }
+    for (auto m : refs) {
+      Setting st{g::to_string(m), base, 2};
+      st.options.method = m;
+      settings.push_back(st);
+    }
+
+    std::vector<Row> rows;
+    for (std::size_t i = 0; i < settings.size(); ++i) {
+      std::cerr << "vc3d-surface-experiment: [" << i + 1 << "/" << settings.size() << "] " << settings[i].name << "\n";
+      try {
+        rows.push_back({settings[i], s::run_and_write(cloud, settings[i].options, &ref, quality,
+                                                      opts.output_dir / "runs" / settings[i].name, image_size)});
+      } catch (const std::runtime_error& e) {
+        // A reference library that fails is a result too (PCL's Poisson is known to): report it.
+        std::cerr << "vc3d-surface-experiment: " << settings[i].name << " failed: " << e.what() << "\n";
+        Row failed{settings[i], {}};
+        failed.out.metrics = {{"method", settings[i].name}, {"error", e.what()}};
+        rows.push_back(failed);
+      }
+    }
+
+    // Table (Markdown and CSV) and results.json.
+    std::ostringstream md, csv;
+    md << "| setting | method | degree | resolution | voxel size | support h | triangles | time (s) | "
+          "Chamfer | Chamfer / diag | Hausdorff | F-score@1% | normal consistency |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    csv << "setting,method,degree,resolution,voxel_size,support_radius,triangles,time_s,chamfer,"
+           "chamfer_rel,hausdorff,fscore,normal_consistency\n";
+    nlohmann::json results = nlohmann::json::array();
+    for (const Row& r : rows) {
+      const auto& o = r.setting.options;
+      const bool mls = o.method == g::SurfaceMethod::mls;
+      nlohmann::json j = r.out.metrics;
+      j["setting"] = r.setting.name;
+      results.push_back(j);
+      if (!r.out.quality) {
+        md << "| " << r.setting.name << " | " << g::to_string(o.method) << " | failed: "
+           << r.out.metrics.value("error", "") << " |||||||||||\n";
+        continue;
+      }
+      const auto& q = *r.out.quality;
+      const auto& rec = r.out.reconstruction;
+      const std::string deg = mls ? std::to_string(o.mls.degree) : "-";
+      const std::string res = mls ? std::to_string(o.resolution) : "-";
+      const std::string vox = mls ? fmt(rec.grid.voxel_size) : "-";
+      const std::string h = mls && rec.mls_stats.radius > 0 ? fmt(rec.mls_stats.radius) : "-";
+      md << "| " << r.setting.name << " | " << g::to_string(o.method) << (mls ? "/" + g::to_string(o.mesher) : "")
+         << " | " << deg << " | " << res << " | " << vox << " | " << h << " | " << rec.mesh.faces.rows() << " | "
+         << fmt(rec.total_seconds, "%.2f") << " | " << fmt(q.chamfer) << " | " << fmt(q.chamfer_rel) << " | "
+         << fmt(q.hausdorff) << " | " << fmt(q.fscore, "%.4f") << " | " << fmt(q.normal_consistency, "%.4f") << " |\n";
+      csv << r.setting.name << "," << g::to_string(o.method) << "," << deg << "," << res << "," << vox << "," << h << ","
+          << rec.mesh.faces.rows() << "," << rec.total_seconds << "," << q.chamfer << "," << q.chamfer_rel << ","
+          << q.hausdorff << "," << q.fscore << "," << q.normal_consistency << "\n";
+    }
+    vc3d::write_text_atomically(opts.output_dir / "table.md", md.str());
+    vc3d::write_text_atomically(opts.output_dir / "table.csv", csv.str());
+    s::write_json(opts.output_dir / "results.json", results);
+
+    // Side-by-side picture: degrees 0, 1, 2 and the first reference, constraints underneath.
+    auto find = [&](const std::string& name) -> const Row* {
+      for (const Row& r : rows)
+        if (r.setting.name == name && r.out.quality) return &r;
+      return nullptr;
+    };
+    const s::View view = s::frame(cloud.points, image_size);
+    std::vector<cv::Mat> tiles;
+    for (const std::string name : {"mls-d0", "mls-d1", "mls-d2", "cgal-poisson"}) {
+      cv::Mat tile;
+      if (const Row* r = find(name)) {
+        tile = s::render_mesh(r->out.reconstruction.mesh, view);
+        s::label(tile, name + "  Chamfer " + fmt(r->out.quality->chamfer, "%.3g"));
+      } else {
+        tile = cv::Mat(image_size, image_size, CV_8UC3, cv::Scalar(255, 255, 255));
+        s::label(tile, name + " failed");
+      }
+      tiles.push_back(tile);
+    }
+    cv::Mat top, side;
+    cv::hconcat(tiles, top);
+    if (const Row* r = find("mls-d1")) {
+      std::vector<cv::Mat> bottom;
+      for (double az : {20.0, 110.0, 200.0, 290.0}) {
+        s::View v = view;
+        v.azimuth_deg = az;
+        cv::Mat t = s::render_values(r->out.reconstruction.constraints.points, r->out.reconstruction.constraints.values, v);
+        s::label(t, "constraints, azimuth " + fmt(az, "%.0f"));
+        bottom.push_back(t);
+      }
+      cv::Mat row2;
+      cv::hconcat(bottom, row2);
+      cv::vconcat(top, row2, side);
+    } else {
+      side = top;
+    }
+    s::write_png(opts.output_dir / "side_by_side.png", side);
+
+    // Speed against error.
+    std::vector<s::PlotPoint> pts;
+    for (const Row& r : rows)
+      if (r.out.quality)
+        pts.push_back({r.out.reconstruction.total_seconds, r.out.quality->chamfer_rel * 1e3, r.setting.name, r.setting.group});
+    s::write_png(opts.output_dir / "speed_vs_error.png",
+                 s::scatter_plot(pts, "end-to-end time (s, log scale)", "Chamfer / bbox diagonal (x 1e-3)",
+                                 "Speed against error: one point per method and setting", true));
+
+    // Answers, from the measured numbers.
+    std::ostringstream ans;
+    const Row *d0 = find("mls-d0"), *d1 = find("mls-d1"), *d2 = find("mls-d2"), *cp = find("cgal-poisson");
+    ans << "# Surface reconstruction: answers from this run\n\n"
+        << "Input: " << in << " (" << cloud.points.rows() << " points); reference: " << reference
+        << ". Numbers: `table.md` (Chamfer = symmetric mean point-to-surface distance, "
+        << quality.samples << " samples per mesh).\n\n";
+    if (d0 && d1) {
+      const double c0 = d0->out.quality->chamfer, c1 = d1->out.quality->chamfer;
+      ans << "## f0 against f1\n\n"
+          << "At resolution " << base.resolution << ", f0 (degree 0) has Chamfer " << fmt(c0) << " and f1 (degree 1) "
+          << fmt(c1) << ": f1 is " << (c1 < c0 ? "closer to the scan by " : "farther from the scan by ")
+          << fmt(100 * std::abs(c0 - c1) / c0, "%.1f") << "%. Normal consistency: f0 "
+          << fmt(d0->out.quality->normal_consistency, "%.4f") << ", f1 " << fmt(d1->out.quality->normal_consistency, "%.4f")
+          << ". f0 is a weighted average of the constraint values (Shepard): its value at x does not follow the "
+             "surface's slope inside the support, so the zero set is pulled towards the centroid of the nearby "
+             "constraints (flattened bumps, rounded ears). f1 fits a plane per point, so it reproduces any "
+             "linear function exactly and follows the tangent plane; what is left is curvature inside the support.\n\n";
+    }
+    if (d1 && d2) {
+      const double c1 = d1->out.quality->chamfer, c2 = d2->out.quality->chamfer;
+      const double t1 = d1->out.reconstruction.total_seconds, t2 = d2->out.reconstruction.total_seconds;
+      ans << "## Does f2 do better?\n\n"
+          << (c2 < c1 ? "Yes, on this input: " : "No, not on this input: ") << "f2 has Chamfer " << fmt(c2) << " against f1's "
+          << fmt(c1) << " (" << (c2 < c1 ? "-" : "+") << fmt(100 * std::abs(c2 - c1) / c1, "%.1f") << "%), Hausdorff "
+          << fmt(d2->out.quality->hausdorff) << " against " << fmt(d1->out.quality->hausdorff) << ", and costs "
+          << fmt(t2 / t1, "%.2f") << "x f1's time (" << fmt(t2, "%.2f") << " s against " << fmt(t1, "%.2f")
+          << " s). The 10-term basis also follows curvature inside the support, which a plane cannot, so on a smooth, "
+             "densely sampled scan it removes f1's curvature bias; but it needs at least 20 well-spread constraints per "
+             "vertex (more vertices get the outside value: "
+          << d2->out.reconstruction.mls_stats.outside_vertices << " against " << d1->out.reconstruction.mls_stats.outside_vertices
+          << "), its system is ill-conditioned where the neighbours are nearly coplanar (regularised here), and it "
+             "extrapolates wildly at the band's edge, across holes and at thin parts, where f1 stays stable.\n\n";
+    }
+    if (d1 && cp) {
+      ans << "## Against CGAL's Poisson\n\n"
+          << "f1: " << fmt(d1->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer " << fmt(d1->out.quality->chamfer)
+          << "; CGAL Poisson: " << fmt(cp->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer "
+          << fmt(cp->out.quality->chamfer) << ".\n";
+    }
+    vc3d::write_text_atomically(opts.output_dir / "answers.md", ans.str());
+    std::cerr << "vc3d-surface-experiment: " << rows.size() << " runs -> " << opts.output_dir.string() << "\n";
+    return 0;
+  });
+}

@@ -1,0 +1,147 @@
+#include "surface_run.h"
+
+#include "surface_render.h"
+#include "vc3d/common/atomic_file.h"
+#include "vc3d/geometry/ply_io.h"
+
+namespace vc3d::tools::surface {
+
+nlohmann::json to_json(const geometry::MeshQuality& q) {
+  return {{"chamfer", q.chamfer},
+          {"chamfer_rel_diagonal", q.chamfer_rel},
+          {"accuracy", q.accuracy},
+          {"completeness", q.completeness},
+          {"hausdorff", q.hausdorff},
+          {"hausdorff_rel_diagonal", q.hausdorff_rel},
+          {"fscore", q.fscore},
+          {"precision", q.precision},
+          {"recall", q.recall},
+          {"fscore_tau", q.tau},
+          {"normal_consistency", q.normal_consistency},
+          {"reference_diagonal", q.diagonal}};
+}
+
+void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
+  write_text_atomically(path, json.dump(2) + "\n");
+}
+
+RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::ReconstructOptions& options,
+                         const geometry::TriangleMesh* reference,
+                         const geometry::MeshQualityOptions& quality_options,
+                         const std::filesystem::path& out_dir, int image_size) {
+  namespace g = geometry;
+  RunOutputs out;
+  out.reconstruction = g::reconstruct(cloud, options);
+  const g::Reconstruction& r = out.reconstruction;
+  if (r.mesh.faces.rows() == 0) throw std::runtime_error("the reconstruction has no triangles");
+  std::filesystem::create_directories(out_dir);
+  g::write_ply_mesh(out_dir / "mesh.ply", r.mesh);
+
+  // Constraints (for reference methods too, so every run shows its input the same way).
+  g::OffsetConstraints constraints = r.constraints;
+  if (constraints.points.rows() == 0) {
+    g::PointCloud oriented = cloud;
+    if (!oriented.has_normals()) oriented.normals = g::estimate_normals(cloud.points, options.normals);
+    constraints = g::make_offset_constraints(oriented, options.constraints);
+  }
+  g::PointCloud coloured;
+  coloured.points = constraints.points;
+  coloured.colours.resize(constraints.points.rows(), 3);
+  const double scale = std::max(constraints.values.cwiseAbs().maxCoeff(), 1e-300);
+  for (Eigen::Index i = 0; i < constraints.points.rows(); ++i)
+    coloured.colours.row(i) = diverging_colour(constraints.values(i) / scale).transpose();
+  g::write_ply_points(out_dir / "constraints.ply", coloured);
+
+  const View view = frame(cloud.points, image_size);
+  cv::Mat cimg = render_values(constraints.points, constraints.values, view);
+  label(cimg, "constraints: blue -eps, grey 0, red +eps");
+  write_png(out_dir / "constraints.png", cimg);
+  cv::Mat mimg = render_mesh(r.mesh, view);
+  std::string title = g::to_string(options.method);
+  if (options.method == g::SurfaceMethod::mls)
+    title += " degree " + std::to_string(options.mls.degree) + ", " + g::to_string(options.mesher) +
+             ", res " + std::to_string(options.resolution);
+  label(mimg, title);
+  write_png(out_dir / "mesh.png", mimg);
+
+  nlohmann::json m;
+  m["method"] = g::to_string(options.method);
+  m["input_points"] = cloud.points.rows();
+  m["normals_estimated"] = r.normals_estimated;
+  m["triangles"] = r.mesh.faces.rows();
+  m["vertices"] = r.mesh.vertices.rows();
+  m["boundary_edges"] = g::count_boundary_edges(r.mesh);
+  if (options.method == g::SurfaceMethod::mls) {
+    m["mesher"] = g::to_string(options.mesher);
+    m["degree"] = options.mls.degree;
+    m["resolution"] = options.resolution;
+    m["voxel_size"] = r.grid.voxel_size;
+    m["voxel_count"] = {{"x", r.grid.cells.x()}, {"y", r.grid.cells.y()}, {"z", r.grid.cells.z()},
+                        {"total", r.grid.voxel_count()}};
+    m["grid_origin"] = {r.grid.origin.x(), r.grid.origin.y(), r.grid.origin.z()};
+    m["support_radius"] = r.mls_stats.radius;
+    m["narrow_band"] = {{"active_blocks", r.mls_stats.active_blocks},
+                        {"total_blocks", r.mls_stats.total_blocks},
+                        {"evaluated_vertices", r.mls_stats.evaluated_vertices},
+                        {"grid_vertices", r.grid.vertex_count()},
+                        {"outside_vertices", r.mls_stats.outside_vertices}};
+    m["epsilon"] = {{"initial", r.constraints.initial_epsilon},
+                    {"min", r.constraints.epsilon.minCoeff()},
+                    {"mean", r.constraints.epsilon.mean()}};
+  }
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& s : r.stages) stages[s.name] = s.seconds;
+  m["time_s"] = stages;
+  m["total_time_s"] = r.total_seconds;
+  if (reference) {
+    out.quality = g::mesh_quality(r.mesh, *reference, quality_options);
+    m["quality"] = to_json(*out.quality);
+    m["quality"]["samples_per_mesh"] = quality_options.samples;
+  }
+  write_json(out_dir / "metrics.json", m);
+  out.metrics = m;
+  return out;
+}
+
+}  // namespace vc3d::tools::surface
+
+#include "config.h"
+
+namespace vc3d::tools::surface {
+
+void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
+  namespace g = geometry;
+  const std::string weight = vc3d::tools::surface::read<std::string>(config, "mls.weight", "wendland");
+  if (weight == "wendland") o.mls.weight = g::MlsWeight::wendland;
+  else if (weight == "gaussian") o.mls.weight = g::MlsWeight::gaussian;
+  else throw std::invalid_argument("mls.weight = '" + weight + "'; expected wendland or gaussian");
+  const std::string nb = vc3d::tools::surface::read<std::string>(config, "mls.neighbours", "radius");
+  if (nb == "radius") o.mls.neighbours = g::MlsNeighbours::radius;
+  else if (nb == "knn") o.mls.neighbours = g::MlsNeighbours::knn;
+  else throw std::invalid_argument("mls.neighbours = '" + nb + "'; expected radius or knn");
+  o.mls.radius = vc3d::tools::surface::read<double>(config, "mls.radius", o.mls.radius);
+  o.mls.radius_spacing_factor = vc3d::tools::surface::read<double>(config, "mls.radius_spacing_factor", o.mls.radius_spacing_factor);
+  o.mls.k = vc3d::tools::surface::read<int>(config, "mls.k", o.mls.k);
+  o.mls.min_neighbours = vc3d::tools::surface::read<int>(config, "mls.min_neighbours", o.mls.min_neighbours);
+  o.mls.regularisation = vc3d::tools::surface::read<double>(config, "mls.regularisation", o.mls.regularisation);
+  o.mls.outside_value = vc3d::tools::surface::read<double>(config, "mls.outside_value", o.mls.outside_value);
+  o.mls.narrow_band = vc3d::tools::surface::read<bool>(config, "mls.narrow_band", o.mls.narrow_band);
+  o.mls.band_voxels = vc3d::tools::surface::read<double>(config, "mls.band_voxels", o.mls.band_voxels);
+  o.mls.block_size = vc3d::tools::surface::read<int>(config, "mls.block_size", o.mls.block_size);
+  o.constraints.initial_epsilon = vc3d::tools::surface::read<double>(config, "constraints.initial_epsilon", o.constraints.initial_epsilon);
+  o.constraints.max_halvings = vc3d::tools::surface::read<int>(config, "constraints.max_halvings", o.constraints.max_halvings);
+  o.margin_fraction = vc3d::tools::surface::read<double>(config, "grid.margin_fraction", o.margin_fraction);
+  o.marching_cubes.iso_value = vc3d::tools::surface::read<double>(config, "marching_cubes.iso_value", o.marching_cubes.iso_value);
+  o.cgal_mesher.angle_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
+  o.cgal_mesher.radius_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.radius_bound", o.cgal_mesher.radius_bound);
+  o.cgal_mesher.distance_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.distance_bound", o.cgal_mesher.distance_bound);
+  o.reference.cgal_poisson_spacing_factor =
+      vc3d::tools::surface::read<double>(config, "reference.cgal_poisson_spacing_factor", o.reference.cgal_poisson_spacing_factor);
+  o.reference.pcl_poisson_depth = vc3d::tools::surface::read<int>(config, "reference.pcl_poisson_depth", o.reference.pcl_poisson_depth);
+  o.reference.greedy_radius_factor = vc3d::tools::surface::read<double>(config, "reference.greedy_radius_factor", o.reference.greedy_radius_factor);
+  o.reference.mls_radius_factor = vc3d::tools::surface::read<double>(config, "reference.mls_radius_factor", o.reference.mls_radius_factor);
+  o.normals.k = vc3d::tools::surface::read<int>(config, "normals.k", o.normals.k);
+  o.normals.orientation_k = vc3d::tools::surface::read<int>(config, "normals.orientation_k", o.normals.orientation_k);
+}
+
+}  // namespace vc3d::tools::surface

@@ -1,0 +1,58 @@
+#pragma once
+// What vc3d-reconstruct writes for one reconstruction, shared with vc3d-surface-experiment:
+// mesh.ply, constraints.ply (coloured by value), constraints.png, mesh.png and metrics.json.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "vc3d/geometry/mesh_quality.h"
+#include "vc3d/geometry/reconstruct.h"
+
+namespace vc3d::tools::surface {
+
+struct RunOutputs {
+  geometry::Reconstruction reconstruction;
+  std::optional<geometry::MeshQuality> quality;
+  nlohmann::json metrics;  ///< what metrics.json holds
+};
+
+/// Reconstructs `cloud`, measures it against `reference` when given, and writes every output
+/// into `out_dir` (atomically, one file at a time). `image_size` is the PNG side in pixels.
+RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::ReconstructOptions& options,
+                         const geometry::TriangleMesh* reference,
+                         const geometry::MeshQualityOptions& quality_options,
+                         const std::filesystem::path& out_dir, int image_size);
+
+/// JSON object of a MeshQuality.
+nlohmann::json to_json(const geometry::MeshQuality& q);
+
+/// Writes `json` (pretty-printed) atomically.
+void write_json(const std::filesystem::path& path, const nlohmann::json& json);
+
+}  // namespace vc3d::tools::surface
+
+namespace vc3d::tools {
+class Config;
+}
+
+namespace vc3d::tools::surface {
+
+/// config.get(key, fallback), marking the key as used also when the fallback was inserted
+/// (Config::get with a fallback does not mark the key it inserts, so check_all_used() would
+/// reject every default).
+template <typename T, typename C>
+T read(C& config, const std::string& key, const T& fallback) {
+  T value = config.template get<T>(key, fallback);
+  (void)config.has(key);
+  return value;
+}
+
+/// Reads every reconstruction key of `config` (mls.*, constraints.*, grid.*, cgal_mesher.*,
+/// reference.*, normals.*) into `options`, defaults recorded for those missing.
+/// Throws ConfigError / std::invalid_argument for bad values.
+void read_reconstruct_options(Config& config, geometry::ReconstructOptions& options);
+
+}  // namespace vc3d::tools::surface
