@@ -1,0 +1,167 @@
+// compute_weights, aggregate, deltas_from_lengths and transmittance against naive per-sample loops
+// and analytic answers, on values and gradients (finite differences in double), plus hard cases.
+#include <cmath>
+
+#include <boost/test/unit_test.hpp>
+#include <torch/torch.h>
+
+#include "compare_tensor.h"
+#include "vc3d/rendering/compositing.h"
+
+namespace vr = vc3d::rendering;
+using vc3d::testing::all_close;
+using vc3d::testing::autograd_gradient;
+using vc3d::testing::numerical_gradient;
+
+namespace {
+
+// The course's recurrence, one sample at a time: w_i = T_i (1 - e^{-s_i d_i}), T_{i+1} = T_i e^{-s_i d_i}.
+torch::Tensor naive_weights(const torch::Tensor& deltas, const torch::Tensor& densities) {
+  const auto d = deltas.reshape({-1, deltas.size(-1)});
+  const auto s = densities.reshape({-1, deltas.size(-1)});
+  std::vector<torch::Tensor> rows;
+  for (std::int64_t r = 0; r < d.size(0); ++r) {
+    torch::Tensor T = torch::ones({}, d.options());
+    std::vector<torch::Tensor> w;
+    for (std::int64_t i = 0; i < d.size(1); ++i) {
+      const torch::Tensor a = torch::exp(-s[r][i] * d[r][i]);
+      w.push_back(T * (1 - a));
+      T = T * a;
+    }
+    rows.push_back(torch::stack(w));
+  }
+  return torch::stack(rows).reshape(deltas.sizes());
+}
+
+torch::Tensor naive_aggregate(const torch::Tensor& w, const torch::Tensor& v) {
+  torch::Tensor out = torch::zeros({w.size(0), v.size(-1)}, v.options());
+  for (std::int64_t r = 0; r < w.size(0); ++r)
+    for (std::int64_t i = 0; i < w.size(1); ++i) out[r] += w[r][i] * v[r][i];
+  return out;
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_SUITE(compositing)
+
+BOOST_AUTO_TEST_CASE(weights_match_naive_loop_float_and_double) {
+  torch::manual_seed(11);
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    const auto deltas = torch::rand({3, 5, 16}, dtype) * 0.3;
+    const auto densities = torch::rand({3, 5, 16}, dtype) * 4.0;
+    const auto w = vr::compute_weights(deltas, densities);
+    BOOST_TEST(w.scalar_type() == dtype);
+    const double tol = dtype == torch::kFloat ? 1e-6 : 1e-13;
+    BOOST_TEST(all_close(w, naive_weights(deltas, densities), tol));
+  }
+}
+
+BOOST_AUTO_TEST_CASE(weights_gradients_match_finite_differences) {
+  torch::manual_seed(12);
+  const auto deltas = torch::rand({2, 7}, torch::kDouble) * 0.5 + 0.01;
+  const auto densities = torch::rand({2, 7}, torch::kDouble) * 3.0;
+  const auto probe = torch::rand({2, 7}, torch::kDouble);  // random linear functional of w
+  auto f_sigma = [&](const torch::Tensor& s) { return (vr::compute_weights(deltas, s) * probe).sum(); };
+  auto f_delta = [&](const torch::Tensor& d) { return (vr::compute_weights(d, densities) * probe).sum(); };
+  BOOST_TEST(all_close(autograd_gradient(f_sigma, densities), numerical_gradient(f_sigma, densities),
+                       vc3d::testing::kFdTol));
+  BOOST_TEST(all_close(autograd_gradient(f_delta, deltas), numerical_gradient(f_delta, deltas),
+                       vc3d::testing::kFdTol));
+  // The naive loop's autograd gradient agrees too (same function, different graph).
+  auto f_naive = [&](const torch::Tensor& s) { return (naive_weights(deltas, s) * probe).sum(); };
+  BOOST_TEST(all_close(autograd_gradient(f_sigma, densities), autograd_gradient(f_naive, densities),
+                       1e-12));
+}
+
+BOOST_AUTO_TEST_CASE(aggregate_matches_naive_loop_and_gradients) {
+  torch::manual_seed(13);
+  const auto w = torch::rand({4, 9}, torch::kDouble);
+  const auto v = torch::rand({4, 9, 3}, torch::kDouble);
+  BOOST_TEST(all_close(vr::aggregate(w, v), naive_aggregate(w, v), 1e-14));
+  const auto probe = torch::rand({4, 3}, torch::kDouble);
+  auto fw = [&](const torch::Tensor& x) { return (vr::aggregate(x, v) * probe).sum(); };
+  auto fv = [&](const torch::Tensor& x) { return (vr::aggregate(w, x) * probe).sum(); };
+  BOOST_TEST(all_close(autograd_gradient(fw, w), numerical_gradient(fw, w), vc3d::testing::kFdTol));
+  BOOST_TEST(all_close(autograd_gradient(fv, v), numerical_gradient(fv, v), vc3d::testing::kFdTol));
+  // Leading batch axes: (2, 3, S) with (2, 3, S, C).
+  const auto w2 = torch::rand({2, 3, 5}), v2 = torch::rand({2, 3, 5, 4});
+  BOOST_TEST(vr::aggregate(w2, v2).sizes() == torch::IntArrayRef({2, 3, 4}));
+  BOOST_CHECK_THROW(vr::aggregate(torch::rand({2, 5}), torch::rand({2, 4, 3})), c10::Error);
+}
+
+BOOST_AUTO_TEST_CASE(homogeneous_medium_transmittance_is_exp_minus_sigma_d) {
+  // Uniform density sigma over a length d cut into S segments: 1 - sum w = T = exp(-sigma d).
+  const double sigma = 1.7, d = 0.9;
+  for (int S : {1, 4, 64}) {
+    const auto deltas = torch::full({1, S}, d / S, torch::kDouble);
+    const auto densities = torch::full({1, S}, sigma, torch::kDouble);
+    const auto w = vr::compute_weights(deltas, densities);
+    BOOST_TEST(std::abs((1.0 - w.sum().item<double>()) - std::exp(-sigma * d)) < 1e-14);
+    const auto T = vr::transmittance(densities, deltas);
+    BOOST_TEST(std::abs(T.item<double>() - std::exp(-sigma * d)) < 1e-15);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(figure_one_transmittance_is_exp_minus_31) {
+  const auto sigmas = torch::tensor({3.0, 10.0, 5.0}, torch::kDouble);
+  const auto lengths = torch::tensor({2.0, 1.0, 3.0}, torch::kDouble);
+  BOOST_TEST(std::abs(vr::transmittance(sigmas, lengths).item<double>() / std::exp(-31.0) - 1.0) < 1e-14);
+  // Symmetric: the reversed ray sees the same optical depth.
+  BOOST_TEST(vr::transmittance(sigmas.flip(0), lengths.flip(0)).item<double>() ==
+             vr::transmittance(sigmas, lengths).item<double>());
+}
+
+BOOST_AUTO_TEST_CASE(huge_densities_and_last_delta_stay_finite) {
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    // Density 1e10 everywhere, last delta 1e10: the first sample takes all the weight.
+    const auto lengths = torch::linspace(0.0, 1.0, 8, dtype).unsqueeze(0);
+    const auto deltas = vr::deltas_from_lengths(lengths);
+    BOOST_TEST(deltas[0][7].item<double>() == 1e10, boost::test_tools::tolerance(1e-6));
+    auto densities = torch::full({1, 8}, 1e10, dtype).requires_grad_(true);
+    const auto w = vr::compute_weights(deltas, densities);
+    BOOST_TEST(torch::isfinite(w).all().item<bool>());
+    BOOST_TEST(all_close(w, torch::cat({torch::ones({1, 1}, dtype), torch::zeros({1, 7}, dtype)}, 1), 0.0));
+    w.sum().backward();
+    BOOST_TEST(torch::isfinite(densities.grad()).all().item<bool>());
+    // Zero density: all weights 0, gradient of the sum w.r.t. density is the segment length.
+    auto zero = torch::zeros({1, 8}, dtype).requires_grad_(true);
+    const auto w0 = vr::compute_weights(deltas.clamp_max(1.0), zero);
+    BOOST_TEST(w0.abs().max().item<double>() == 0.0);
+    w0.sum().backward();
+    BOOST_TEST(torch::isfinite(zero.grad()).all().item<bool>());
+    BOOST_TEST(zero.grad()[0][0].item<double>() == deltas[0][0].item<double>(),
+               boost::test_tools::tolerance(1e-6));
+  }
+}
+
+BOOST_AUTO_TEST_CASE(zero_length_segments_get_zero_weight_without_nan) {
+  // Repeated lengths (padding): the duplicated samples have delta 0 even at density 1e10.
+  auto lengths = torch::tensor({{0.5, 0.5, 0.5, 1.0, 2.0}}, torch::kDouble);
+  auto deltas = vr::deltas_from_lengths(lengths, 1e10);
+  auto densities = torch::tensor({{1e10, 1e10, 2.0, 1.0, 1.0}}, torch::kDouble).requires_grad_(true);
+  const auto w = vr::compute_weights(deltas, densities);
+  BOOST_TEST(w[0][0].item<double>() == 0.0);
+  BOOST_TEST(w[0][1].item<double>() == 0.0);
+  BOOST_TEST(all_close(w, naive_weights(deltas.detach(), densities.detach()), 1e-15));
+  w.sum().backward();
+  BOOST_TEST(torch::isfinite(densities.grad()).all().item<bool>());
+}
+
+BOOST_AUTO_TEST_CASE(weights_sum_to_at_most_one_and_rays_that_miss_give_zero) {
+  torch::manual_seed(14);
+  const auto deltas = torch::rand({100, 32}) * 0.2;
+  const auto densities = torch::rand({100, 32}) * torch::rand({100, 1}) * 50;
+  const auto w = vr::compute_weights(deltas, densities);
+  BOOST_TEST((w >= 0).all().item<bool>());
+  BOOST_TEST((w.sum(-1) <= 1.0 + 1e-6).all().item<bool>());
+  const auto empty = vr::compute_weights(deltas, torch::zeros_like(deltas));
+  BOOST_TEST(empty.abs().max().item<double>() == 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(bad_shapes_are_rejected) {
+  BOOST_CHECK_THROW(vr::compute_weights(torch::rand({2, 3}), torch::rand({2, 4})), c10::Error);
+  BOOST_CHECK_THROW(vr::compute_weights(torch::rand({2, 0}), torch::rand({2, 0})), c10::Error);
+  BOOST_CHECK_THROW(vr::transmittance(torch::rand({3}), torch::rand({4})), c10::Error);
+}
+
+BOOST_AUTO_TEST_SUITE_END()
