@@ -1,7 +1,7 @@
 # vc3d::geometry: point clouds, PLY IO, MLS implicit surfaces, meshing, reference reconstructions
 # and quality metrics. Public dependency: Eigen (and vc3d::common); PCL, CGAL, VTK, nanoflann and
 # OpenCV stay PRIVATE, each included by the one translation unit that needs it.
-find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree features surface)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io octree search kdtree features sample_consensus surface)
 find_package(CGAL REQUIRED)
 include(CGAL_Eigen3_support)
 find_package(nanoflann REQUIRED)
