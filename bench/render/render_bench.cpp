@@ -1,0 +1,142 @@
+// vc3d-bench-render: volume rendering speed of the course's box (256x256) against samples per
+// ray and chunk size, next to the memory-copy bandwidth of this machine measured in the same run,
+// compositing against a naive per-sample loop, and speed against error (PSNR against a
+// 1024-sample render). Prints JSON on stdout.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <torch/torch.h>
+
+#include "tool_main.h"
+#include "vc3d/rendering.h"
+
+namespace vr = vc3d::rendering;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Best of `repeats` wall times of f().
+template <typename F>
+double best_time(int repeats, F&& f) {
+  double best = INFINITY;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = Clock::now();
+    f();
+    best = std::min(best, seconds_since(t0));
+  }
+  return best;
+}
+
+double psnr(const torch::Tensor& a, const torch::Tensor& b) {
+  const double mse = (a - b).pow(2).mean().item<double>();
+  return mse > 0 ? 10.0 * std::log10(1.0 / mse) : 999.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vc3d-bench-render: volume renderer speed and error on the course's box (JSON)"};
+  int threads = 0, size = 256, repeats = 2, reference_samples = 1024;
+  app.add_option("--threads", threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--size", size, "image width and height")->check(CLI::Range(8, 2048));
+  app.add_option("--repeats", repeats, "timed runs per setting (best is reported)")->check(CLI::Range(1, 20));
+  app.add_option("--reference-samples", reference_samples, "samples per ray of the reference render")
+      ->check(CLI::Range(128, 8192));
+  CLI11_PARSE(app, argc, argv);
+  const int n_threads = vc3d::tools::configure_threads(threads);
+  torch::NoGradGuard no_grad;
+
+  // Memory-copy bandwidth: 256 MiB float copy, read + write counted.
+  const auto src = torch::rand({64 * 1024 * 1024});
+  auto dst = torch::empty_like(src);
+  const double t_copy = best_time(3, [&] { dst.copy_(src); });
+  const double copy_gbs = 2.0 * double(src.numel()) * 4.0 / t_copy / 1e9;
+
+  auto box = std::make_shared<vr::SdfVolume>(
+      std::make_shared<vr::BoxSdf>(std::array<double, 3>{0, 0, 0}, std::array<double, 3>{1.75, 1.75, 1.75}));
+  const auto camera = vr::orbit_cameras({20, 3.0, false, 2.0, 1.0, {size, size}})[3];
+  const double rays = double(size) * size;
+
+  std::ostringstream json;
+  json << std::setprecision(5);
+  json << "{\n  \"benchmark\": \"render\",\n  \"scene\": \"box (configs/box.yaml), orbit view 3\",\n"
+       << "  \"image_size\": [" << size << ", " << size << "],\n  \"threads\": " << n_threads
+       << ",\n  \"memcpy_GBps\": " << copy_gbs << ",\n  \"speed\": [";
+
+  // Speed: samples per ray x chunk size.
+  bool first = true;
+  for (int S : {64, 128}) {
+    const vr::StratifiedSampler sampler(S, 0.0, 5.0);
+    for (std::int64_t chunk : {1024, 4096, 16384, 32768, 65536}) {
+      vr::RenderOptions options;
+      options.chunk_size = chunk;
+      const double t = best_time(repeats, [&] { vr::render(*box, sampler, camera, options); });
+      // One float per sample streamed at samples_per_s: how many such streams memcpy could move.
+      const double samples_per_s = rays * S / t;
+      json << (first ? "\n" : ",\n") << "    {\"samples_per_ray\": " << S << ", \"chunk_size\": " << chunk
+           << ", \"seconds\": " << t << ", \"rays_per_s\": " << rays / t
+           << ", \"samples_per_s\": " << samples_per_s
+           << ", \"sample_GBps_per_float_stream\": " << samples_per_s * 4.0 / 1e9
+           << ", \"float_streams_at_memcpy_speed\": " << copy_gbs * 1e9 / (samples_per_s * 4.0) << "}";
+      first = false;
+    }
+  }
+  json << "\n  ],\n";
+
+  // Compositing alone against the naive per-sample recurrence (the course's formula as a loop).
+  {
+    const std::int64_t R = 65536, S = 64;
+    const auto deltas = torch::rand({R, S}) * 0.1;
+    const auto sigmas = torch::rand({R, S}) * 10;
+    const double t_fast = best_time(repeats, [&] { vr::compute_weights(deltas, sigmas); });
+    auto naive = [&] {
+      auto T = torch::ones({R});
+      auto w = torch::empty({R, S});
+      for (std::int64_t i = 0; i < S; ++i) {
+        const auto a = torch::exp(-sigmas.select(1, i) * deltas.select(1, i));
+        w.select(1, i).copy_(T * (1 - a));
+        T = T * a;
+      }
+      return w;
+    };
+    const double t_naive = best_time(repeats, naive);
+    const double diff = (vr::compute_weights(deltas, sigmas) - naive()).abs().max().item<double>();
+    json << "  \"compute_weights\": {\"rays\": " << R << ", \"samples\": " << S
+         << ", \"seconds\": " << t_fast << ", \"naive_loop_seconds\": " << t_naive
+         << ", \"speedup_vs_naive\": " << t_naive / t_fast << ", \"max_abs_diff_vs_naive\": " << diff
+         << "},\n";
+  }
+
+  // Speed against error: PSNR of the colour against a reference_samples render.
+  const auto t_ref0 = Clock::now();
+  const auto reference = vr::render(*box, vr::StratifiedSampler(reference_samples, 0.0, 5.0), camera);
+  const double t_ref = seconds_since(t_ref0);
+  json << "  \"reference\": {\"samples_per_ray\": " << reference_samples << ", \"seconds\": " << t_ref
+       << "},\n  \"speed_vs_error\": [";
+  first = true;
+  for (int S : {16, 32, 64, 128, 256, 512}) {
+    const vr::StratifiedSampler sampler(S, 0.0, 5.0);
+    vr::RenderOutput out;
+    const double t = best_time(1, [&] { out = vr::render(*box, sampler, camera); });
+    json << (first ? "\n" : ",\n") << "    {\"samples_per_ray\": " << S << ", \"seconds\": " << t
+         << ", \"speedup_vs_reference\": " << t_ref / t
+         << ", \"psnr_color_dB\": " << psnr(out.color, reference.color)
+         << ", \"mean_abs_depth_error\": " << (out.depth - reference.depth).abs().mean().item<double>()
+         << "}";
+    first = false;
+  }
+  json << "\n  ]\n}\n";
+  std::cout << json.str();
+  return 0;
+}

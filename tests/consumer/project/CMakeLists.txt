@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.18)
+project(vc3d_consumer C CXX)
+set(CMAKE_CXX_STANDARD 17)
+find_package(vc3d CONFIG REQUIRED)
+add_executable(vc3d_consumer main.cpp)
+target_link_libraries(vc3d_consumer PRIVATE vc3d::rendering)
