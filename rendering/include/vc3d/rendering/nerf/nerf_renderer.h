@@ -1,0 +1,67 @@
+#pragma once
+// Volume rendering of a radiance field along rays with one of three samplers:
+// - "stratified": the course's sampler, S uniform intervals in [min_depth, max_depth]
+//   (jittered inside each interval in training, midpoints otherwise);
+// - "hierarchical": a stratified coarse pass (no gradient) whose weights drive n_importance
+//   inverse-CDF samples (inverse_cdf.h); the field is trained on the union, sorted;
+// - "occupancy": packed marching through an occupancy grid (ray_marching.h), with early ray
+//   termination once the transmittance falls below early_stop_eps (in training, a density-only
+//   pass without gradient finds where each ray stops, then only the samples before it are
+//   evaluated with gradient).
+// Compositing: packed_compositing.h. Frames: world; distances along unit directions.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/occupancy_grid.h"
+
+namespace vc3d::rendering::nerf {
+
+/// Sampler options (the course's `sampler` config block, extended).
+struct NerfSamplerOptions {
+  std::string type = "stratified";  // "stratified", "hierarchical" or "occupancy"
+  int n_pts_per_ray = 128;          // stratified (and hierarchical coarse) samples per ray, >= 1
+  int n_importance = 64;            // hierarchical: inverse-CDF samples per ray, >= 1
+  double min_depth = 2.0;           // near distance (scene units), >= 0
+  double max_depth = 6.0;           // far distance, > min_depth
+  std::array<double, 6> aabb = {-1.5, -1.5, -1.5, 1.5, 1.5, 1.5};  // occupancy: marching box
+  double step_size = 0.01;          // occupancy: march step (scene units), > 0
+  double early_stop_eps = 1e-4;     // occupancy: stop a ray when T < eps (0: never), in [0, 1)
+  int chunk_samples = 16;           // occupancy: samples per ray per marching round, >= 1
+  bool train_early_stop = true;     // occupancy: early termination in training too
+};
+
+/// Throws std::invalid_argument naming the first bad field.
+void validate(const NerfSamplerOptions& options);
+
+/// Rendered rays.
+struct NerfRenderResult {
+  torch::Tensor rgb;      // (R, 3), background composited
+  torch::Tensor opacity;  // (R)
+  torch::Tensor depth;    // (R) expected distance, sum w_i t_i (background contributes 0)
+  std::int64_t n_samples = 0;          // samples evaluated with colour (with gradient in training)
+  std::int64_t n_density_samples = 0;  // extra density-only evaluations (early-stop pass, coarse)
+};
+
+/// Renders rays origins (R, 3), unit directions (R, 3), world frame, float32, on `background`
+/// (3). `grid` is required for the "occupancy" sampler (nullptr otherwise is fine).
+/// `training`: jittered samples from `generator` and gradients through the field; otherwise
+/// deterministic and evaluated under NoGradGuard (chunk R yourself: render_rays_chunked).
+/// Throws std::invalid_argument for bad options or a missing grid; TORCH_CHECKs shapes.
+NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
+                             const torch::Tensor& directions, const NerfSamplerOptions& sampler,
+                             const OccupancyGrid* grid, const torch::Tensor& background,
+                             bool training, c10::optional<at::Generator> generator = c10::nullopt);
+
+/// Inference in chunks of `chunk` rays (no gradient): rgb (R, 3), opacity, depth concatenated.
+NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& origins,
+                                     const torch::Tensor& directions,
+                                     const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
+                                     const torch::Tensor& background, std::int64_t chunk = 16384);
+
+}  // namespace vc3d::rendering::nerf

@@ -1,0 +1,55 @@
+#pragma once
+// Packed ray marching through an occupancy grid (the sampling of Instant-NGP and nerfacc):
+// fixed steps along each ray inside the scene's box, keeping only the steps whose midpoint lies
+// in an occupied cell. Samples of all rays are packed into flat (M) arrays, ray by ray.
+
+#include <array>
+#include <cstdint>
+
+#include <torch/torch.h>
+
+namespace vc3d::rendering::nerf {
+
+/// Samples of R rays packed ray by ray: the samples of ray r are [offsets[r], offsets[r + 1]).
+/// Invariants: ray_indices non-decreasing; t_starts < t_ends; intervals of one ray disjoint and
+/// increasing. Distances are along the unit direction (scene units).
+struct PackedSamples {
+  torch::Tensor ray_indices;  // (M) int64, the ray of each sample
+  torch::Tensor t_starts;     // (M) float32, interval start
+  torch::Tensor t_ends;       // (M) float32, interval end
+  torch::Tensor offsets;      // (R + 1) int64
+  torch::Tensor t_next;       // (R) float32, where marching stopped (resume point for chunking)
+  std::int64_t size() const { return ray_indices.defined() ? ray_indices.size(0) : 0; }
+};
+
+/// Options of march_rays().
+struct MarchOptions {
+  std::array<double, 6> aabb = {-1.5, -1.5, -1.5, 1.5, 1.5, 1.5};  // scene box, min xyz, max xyz
+  double step_size = 0.01;      // interval length (scene units), > 0
+  int max_samples_per_ray = 0;  // stop a ray after this many kept samples (0: no limit)
+};
+
+/// Throws std::invalid_argument naming the first bad field.
+void validate(const MarchOptions& options);
+
+/// Marches R rays (origins (R, 3), unit directions (R, 3), float32, CPU) from t_min (R) to
+/// t_max (R), clipped to the box, in steps of step_size starting at t_min + jitter * step_size
+/// (jitter (R) in [0, 1), or undefined for 0). A step is kept when its midpoint's cell in
+/// `occupied` (G, G, G) bool, indexed [x][y][z] over the box) is set; `occupied` undefined keeps
+/// every step. Runs in two OpenMP passes (count, fill).
+/// TORCH_CHECKs shapes, dtypes and devices; throws like validate().
+PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& directions,
+                         const torch::Tensor& t_min, const torch::Tensor& t_max,
+                         const torch::Tensor& occupied, const torch::Tensor& jitter,
+                         const MarchOptions& options);
+
+/// The course's stratified sampler, packed: S intervals [t_min + i d, t_min + (i + 1) d),
+/// d = (t_max - t_min) / S, on each of R rays (they tile [t_min, t_max]). The field is evaluated
+/// at a point inside each interval (jittered in training, the midpoint otherwise).
+/// Throws std::invalid_argument for n_rays < 0, S < 1 or t_max <= t_min.
+PackedSamples uniform_samples(std::int64_t n_rays, double t_min, double t_max, int n_samples);
+
+/// Packs dense per-ray intervals (R, S) t_starts/t_ends into PackedSamples (S a ray).
+PackedSamples pack_dense(const torch::Tensor& t_starts, const torch::Tensor& t_ends);
+
+}  // namespace vc3d::rendering::nerf

@@ -1,0 +1,99 @@
+#pragma once
+// NeRF training: random ray batches over all training pixels, MSE on colour, Adam, a learning
+// rate schedule, occupancy-grid updates, and checkpoints that resume bit for bit (seeded: the
+// randomness of step k comes from a generator seeded with (seed, k), so a resumed run draws what
+// an uninterrupted one would).
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/nerf_renderer.h"
+#include "vc3d/rendering/nerf/occupancy_grid.h"
+
+namespace vc3d::rendering::nerf {
+
+/// Options of NerfTrainer.
+struct TrainOptions {
+  int batch_size = 4096;                 // rays per step, >= 1
+  double lr = 1e-2;                      // Adam learning rate at step 0, > 0
+  std::string lr_schedule = "exponential";  // "step": lr gamma^floor(k / step_size);
+                                         // "exponential": lr final_factor^(k / max_steps)
+  std::int64_t lr_step_size = 10000;     // "step" schedule period in steps, >= 1
+  double lr_gamma = 0.8;                 // "step" schedule factor, in (0, 1]
+  double lr_final_factor = 0.1;          // "exponential" schedule: lr at max_steps / lr, (0, 1]
+  std::int64_t max_steps = 20000;        // schedule horizon (training may stop earlier), >= 1
+  double adam_beta1 = 0.9;               // Adam first-moment decay
+  double adam_beta2 = 0.99;              // Adam second-moment decay
+  double adam_eps = 1e-15;               // Adam epsilon (Instant-NGP's; 1e-8 for the MLP field)
+  int occupancy_update_every = 16;       // steps between occupancy-grid updates, >= 1
+  int occupancy_warmup_steps = 256;      // before this step updates evaluate every cell
+  std::uint64_t seed = 1;                // base seed of all randomness
+};
+
+/// Throws std::invalid_argument naming the first bad field.
+void validate(const TrainOptions& options);
+
+/// What one step did.
+struct StepStats {
+  std::int64_t step = 0;         // index of the step just taken (0-based)
+  double loss = 0;               // MSE on the batch
+  double psnr = 0;               // -10 log10(loss)
+  double lr = 0;                 // learning rate used
+  std::int64_t n_rays = 0;
+  std::int64_t n_samples = 0;          // samples evaluated with gradient
+  std::int64_t n_density_samples = 0;  // density-only samples (early-stop pass, coarse pass)
+  double seconds = 0;            // wall time of the step (grid update included)
+};
+
+/// Training state (field, optimiser, occupancy grid, step), reused across steps: a class.
+class NerfTrainer {
+ public:
+  /// pixels (N, 3) target colours, origins (N, 3) and unit directions (N, 3): all training rays,
+  /// float32, world frame. `grid` set for the "occupancy" sampler. Throws std::invalid_argument.
+  NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
+              const std::optional<OccupancyGridOptions>& grid, const TrainOptions& options,
+              torch::Tensor pixels, torch::Tensor origins, torch::Tensor directions,
+              torch::Tensor background);
+
+  /// One optimisation step (occupancy update first when due).
+  StepStats step();
+
+  std::int64_t steps_done() const { return step_; }
+  /// Training wall time accumulated over step() calls, checkpoints included (seconds).
+  double elapsed_seconds() const { return elapsed_; }
+  RadianceField& field() { return *field_; }
+  std::shared_ptr<RadianceField> field_ptr() const { return field_; }
+  const OccupancyGrid* grid() const { return grid_ ? &*grid_ : nullptr; }
+  double learning_rate(std::int64_t step) const;
+
+  /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time).
+  void save_checkpoint(const std::filesystem::path& path) const;
+  /// Restores a state written by save_checkpoint() with the same field architecture.
+  /// Throws std::runtime_error naming the path when it is missing, corrupt or does not match.
+  void load_checkpoint(const std::filesystem::path& path);
+
+ private:
+  std::shared_ptr<RadianceField> field_;
+  NerfSamplerOptions sampler_;
+  std::optional<OccupancyGrid> grid_;
+  TrainOptions options_;
+  torch::Tensor pixels_, origins_, directions_, background_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::int64_t step_ = 0;
+  double elapsed_ = 0;
+};
+
+/// Loads the field (and, when `grid` is given, the occupancy grid) of a checkpoint written by
+/// NerfTrainer::save_checkpoint: for rendering and evaluation. Throws std::runtime_error naming
+/// the path when it is missing, not a vc3d-nerf checkpoint, or holds another architecture.
+/// Returns the checkpoint's step count.
+std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceField& field,
+                                   OccupancyGrid* grid);
+
+}  // namespace vc3d::rendering::nerf

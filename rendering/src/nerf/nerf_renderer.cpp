@@ -1,0 +1,230 @@
+#include "vc3d/rendering/nerf/nerf_renderer.h"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "vc3d/rendering/nerf/inverse_cdf.h"
+#include "vc3d/rendering/nerf/packed_compositing.h"
+#include "vc3d/rendering/nerf/ray_marching.h"
+
+namespace vc3d::rendering::nerf {
+namespace {
+
+void require(bool ok, const std::string& field, double value, const std::string& expected) {
+  if (!ok) {
+    std::ostringstream s;
+    s << "NerfSamplerOptions." << field << " = " << value << ", expected " << expected;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+struct Accumulated {
+  torch::Tensor rgb, opacity, depth, t_stop;
+  std::int64_t n = 0;
+};
+
+// Marches the rays in rounds of chunk_samples per ray, compositing as it goes, and stops each
+// ray once its transmittance falls below early_stop_eps. No gradient. With `colour` false only
+// density is evaluated (the training pre-pass): rgb is then meaningless.
+Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
+                          const torch::Tensor& jitter, const NerfSamplerOptions& s,
+                          const OccupancyGrid& grid, bool colour) {
+  torch::NoGradGuard no_grad;
+  const std::int64_t R = o.size(0);
+  Accumulated acc;
+  acc.rgb = torch::zeros({R, 3});
+  acc.opacity = torch::zeros({R});
+  acc.depth = torch::zeros({R});
+  acc.t_stop = torch::full({R}, float(s.max_depth));
+  torch::Tensor od = torch::zeros({R});
+  torch::Tensor t_cur = torch::full({R}, float(s.min_depth));
+  const torch::Tensor t_far = torch::full({R}, float(s.max_depth));
+  torch::Tensor active = torch::arange(R, torch::kLong);
+  MarchOptions m;
+  m.aabb = s.aabb;
+  m.step_size = s.step_size;
+  m.max_samples_per_ray = s.chunk_samples;
+  const double log_eps = s.early_stop_eps > 0 ? -std::log(s.early_stop_eps) : 1e30;
+  bool first = true;
+  while (active.size(0) > 0) {
+    const auto oa = o.index_select(0, active), da = d.index_select(0, active);
+    const PackedSamples samples =
+        march_rays(oa, da, t_cur.index_select(0, active), t_far.index_select(0, active),
+                   grid.occupied(), first && jitter.defined() ? jitter.index_select(0, active)
+                                                              : torch::Tensor(),
+                   m);
+    first = false;
+    const std::int64_t M = samples.size();
+    const auto counts = samples.offsets.narrow(0, 1, active.size(0)) -
+                        samples.offsets.narrow(0, 0, active.size(0));
+    torch::Tensor od_a = od.index_select(0, active);
+    if (M > 0) {
+      const auto t_mid = 0.5 * (samples.t_starts + samples.t_ends);
+      const auto ri = samples.ray_indices;
+      const auto pts = oa.index_select(0, ri) + t_mid.unsqueeze(1) * da.index_select(0, ri);
+      torch::Tensor sigma, rgb;
+      if (colour) {
+        auto out = field.forward(pts, da.index_select(0, ri));
+        sigma = out.sigma;
+        rgb = out.rgb;
+      } else {
+        sigma = field.density(pts);
+        rgb = torch::zeros({M, 3});
+      }
+      const auto c = composite_packed(sigma.to(torch::kFloat), rgb.to(torch::kFloat), samples,
+                                      torch::Tensor(), od_a);
+      acc.rgb.index_add_(0, active, c.rgb);
+      acc.opacity.index_add_(0, active, c.opacity);
+      acc.depth.index_add_(0, active, c.depth);
+      od_a = c.optical_depth;
+      od.index_copy_(0, active, od_a);
+      acc.n += M;
+    }
+    t_cur.index_copy_(0, active, samples.t_next);
+    const auto terminated = od_a > log_eps;
+    acc.t_stop.index_copy_(0, active,
+                           torch::where(terminated, samples.t_next, t_far.index_select(0, active)));
+    const auto keep = (counts >= s.chunk_samples) & (samples.t_next < float(s.max_depth)) & ~terminated;
+    active = active.masked_select(keep);
+  }
+  return acc;
+}
+
+// Field evaluation + compositing of packed samples at given positions (M) along the rays.
+NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
+                       const PackedSamples& samples, const torch::Tensor& positions,
+                       const torch::Tensor& background) {
+  const auto ri = samples.ray_indices;
+  const auto dirs = d.index_select(0, ri);
+  const auto pts = o.index_select(0, ri) + positions.unsqueeze(1) * dirs;
+  const FieldOutput f = field.forward(pts, dirs);
+  const auto c = composite_packed(f.sigma, f.rgb, samples, background);
+  NerfRenderResult out;
+  out.rgb = c.rgb;
+  out.opacity = c.opacity;
+  out.depth = c.depth;
+  out.n_samples = samples.size();
+  return out;
+}
+
+}  // namespace
+
+void validate(const NerfSamplerOptions& o) {
+  if (o.type != "stratified" && o.type != "hierarchical" && o.type != "occupancy")
+    throw std::invalid_argument("NerfSamplerOptions.type = '" + o.type +
+                                "', expected 'stratified', 'hierarchical' or 'occupancy'");
+  require(o.n_pts_per_ray >= 1, "n_pts_per_ray", o.n_pts_per_ray, ">= 1");
+  require(o.n_importance >= 1, "n_importance", o.n_importance, ">= 1");
+  require(o.min_depth >= 0, "min_depth", o.min_depth, ">= 0");
+  require(o.max_depth > o.min_depth, "max_depth", o.max_depth, "> min_depth");
+  require(o.step_size > 0, "step_size", o.step_size, "> 0");
+  require(o.early_stop_eps >= 0 && o.early_stop_eps < 1, "early_stop_eps", o.early_stop_eps,
+          "in [0, 1)");
+  require(o.chunk_samples >= 1, "chunk_samples", o.chunk_samples, ">= 1");
+  MarchOptions m;
+  m.aabb = o.aabb;
+  validate(m);
+}
+
+NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
+                             const torch::Tensor& directions, const NerfSamplerOptions& s,
+                             const OccupancyGrid* grid, const torch::Tensor& background,
+                             bool training, c10::optional<at::Generator> generator) {
+  validate(s);
+  TORCH_CHECK(origins.dim() == 2 && origins.size(1) == 3, "render_rays: origins must be (R, 3), got ",
+              origins.sizes());
+  TORCH_CHECK(directions.sizes() == origins.sizes(), "render_rays: directions must be (R, 3)");
+  TORCH_CHECK(background.numel() == 3, "render_rays: background must have 3 values");
+  std::optional<torch::NoGradGuard> no_grad;
+  if (!training) no_grad.emplace();
+  const std::int64_t R = origins.size(0);
+  const auto o = origins.to(torch::kFloat), d = directions.to(torch::kFloat);
+  const auto bg = background.to(torch::kFloat);
+
+  if (s.type == "occupancy") {
+    if (!grid) throw std::invalid_argument("render_rays: the 'occupancy' sampler needs an OccupancyGrid");
+    const torch::Tensor jitter = training ? torch::rand({R}, generator) : torch::Tensor();
+    if (!training) {
+      Accumulated a = march_chunked(field, o, d, jitter, s, *grid, true);
+      NerfRenderResult out;
+      out.rgb = a.rgb + (1 - a.opacity).unsqueeze(1) * bg.view({1, 3});
+      out.opacity = a.opacity;
+      out.depth = a.depth;
+      out.n_samples = a.n;
+      return out;
+    }
+    torch::Tensor t_far = torch::full({R}, float(s.max_depth));
+    std::int64_t extra = 0;
+    if (s.train_early_stop && s.early_stop_eps > 0) {
+      Accumulated pre = march_chunked(field, o, d, jitter, s, *grid, false);
+      t_far = pre.t_stop;
+      extra = pre.n;
+    }
+    MarchOptions m;
+    m.aabb = s.aabb;
+    m.step_size = s.step_size;
+    const PackedSamples samples = march_rays(o, d, torch::full({R}, float(s.min_depth)), t_far,
+                                             grid->occupied(), jitter, m);
+    NerfRenderResult out =
+        shade(field, o, d, samples, 0.5 * (samples.t_starts + samples.t_ends), bg);
+    out.n_density_samples = extra;
+    return out;
+  }
+
+  // Stratified intervals tiling [min_depth, max_depth].
+  const PackedSamples coarse = uniform_samples(R, s.min_depth, s.max_depth, s.n_pts_per_ray);
+  const auto width = coarse.t_ends - coarse.t_starts;
+  const auto u = training ? torch::rand({coarse.size()}, generator) : torch::full({coarse.size()}, 0.5f);
+  const auto positions = coarse.t_starts + u * width;
+  if (s.type == "stratified") return shade(field, o, d, coarse, positions, bg);
+
+  // Hierarchical: coarse weights (no gradient) -> inverse-CDF samples -> union, sorted.
+  torch::Tensor weights;
+  {
+    torch::NoGradGuard guard;
+    const auto ri = coarse.ray_indices;
+    const auto pts = o.index_select(0, ri) + positions.unsqueeze(1) * d.index_select(0, ri);
+    const auto sigma = field.density(pts);
+    weights = composite_packed(sigma, torch::zeros({coarse.size(), 3}), coarse, torch::Tensor())
+                  .weights.view({R, s.n_pts_per_ray});
+  }
+  const auto edges = torch::cat({coarse.t_starts.view({R, s.n_pts_per_ray}),
+                                 coarse.t_ends.view({R, s.n_pts_per_ray}).narrow(1, s.n_pts_per_ray - 1, 1)},
+                                1);
+  const auto fine = sample_pdf(edges, weights, s.n_importance, !training, generator);
+  const auto all = std::get<0>(torch::cat({positions.view({R, s.n_pts_per_ray}), fine}, 1).sort(1));
+  const std::int64_t n = all.size(1);
+  const auto mids = 0.5 * (all.narrow(1, 1, n - 1) + all.narrow(1, 0, n - 1));
+  const auto starts = torch::cat({torch::full({R, 1}, float(s.min_depth)), mids}, 1);
+  const auto ends = torch::cat({mids, torch::full({R, 1}, float(s.max_depth))}, 1);
+  const PackedSamples packed = pack_dense(starts, ends);
+  NerfRenderResult out = shade(field, o, d, packed, all.reshape({-1}), bg);
+  out.n_density_samples = coarse.size();
+  return out;
+}
+
+NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& origins,
+                                     const torch::Tensor& directions,
+                                     const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
+                                     const torch::Tensor& background, std::int64_t chunk) {
+  TORCH_CHECK(chunk >= 1, "render_rays_chunked: chunk must be >= 1");
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> rgb, opacity, depth;
+  NerfRenderResult out;
+  for (std::int64_t s = 0; s < origins.size(0); s += chunk) {
+    const std::int64_t n = std::min(chunk, origins.size(0) - s);
+    auto r = render_rays(field, origins.narrow(0, s, n), directions.narrow(0, s, n), sampler, grid,
+                         background, false);
+    rgb.push_back(r.rgb);
+    opacity.push_back(r.opacity);
+    depth.push_back(r.depth);
+    out.n_samples += r.n_samples;
+    out.n_density_samples += r.n_density_samples;
+  }
+  out.rgb = torch::cat(rgb);
+  out.opacity = torch::cat(opacity);
+  out.depth = torch::cat(depth);
+  return out;
+}
+
+}  // namespace vc3d::rendering::nerf

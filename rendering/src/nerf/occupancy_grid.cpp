@@ -1,0 +1,106 @@
+#include "vc3d/rendering/nerf/occupancy_grid.h"
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+
+namespace vc3d::rendering::nerf {
+namespace {
+
+void require(bool ok, const std::string& field, double value, const std::string& expected) {
+  if (!ok) {
+    std::ostringstream s;
+    s << "OccupancyGridOptions." << field << " = " << value << ", expected " << expected;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+}  // namespace
+
+void validate(const OccupancyGridOptions& o) {
+  for (int a = 0; a < 3; ++a)
+    require(o.aabb[a + 3] > o.aabb[a], "aabb extent on axis " + std::to_string(a),
+            o.aabb[a + 3] - o.aabb[a], "> 0");
+  require(o.resolution >= 1 && o.resolution <= 512, "resolution", o.resolution, "1..512");
+  require(o.decay >= 0 && o.decay <= 1, "decay", o.decay, "in [0, 1]");
+  require(o.threshold >= 0, "threshold", o.threshold, ">= 0");
+  require(o.step_size > 0, "step_size", o.step_size, "> 0");
+  require(o.cell_fraction > 0 && o.cell_fraction <= 1, "cell_fraction", o.cell_fraction,
+          "in (0, 1]");
+}
+
+OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& options) : options_(options) {
+  validate(options_);
+  const std::int64_t g = options_.resolution;
+  // Negative estimates mean "never evaluated" and count as occupied: the first updates carve the
+  // empty space away.
+  estimates_ = torch::full({g, g, g}, -1.0f, torch::kFloat);
+  rebuild();
+}
+
+torch::Tensor OccupancyGrid::cell_centers() const {
+  const std::int64_t g = options_.resolution;
+  const auto idx = (torch::arange(g, torch::kFloat) + 0.5f) / float(g);
+  auto grids = torch::meshgrid({idx, idx, idx}, "ij");
+  auto unit = torch::stack({grids[0], grids[1], grids[2]}, -1).view({-1, 3});
+  const auto lo = torch::tensor({options_.aabb[0], options_.aabb[1], options_.aabb[2]}, torch::kFloat);
+  const auto hi = torch::tensor({options_.aabb[3], options_.aabb[4], options_.aabb[5]}, torch::kFloat);
+  return lo + unit * (hi - lo);
+}
+
+void OccupancyGrid::update(const std::function<torch::Tensor(const torch::Tensor&)>& density,
+                           at::Generator generator, bool all_cells) {
+  torch::NoGradGuard no_grad;
+  const std::int64_t g = options_.resolution;
+  const std::int64_t cells = g * g * g;
+  torch::Tensor index;
+  if (all_cells || options_.cell_fraction >= 1.0) {
+    index = torch::arange(cells, torch::kLong);
+  } else {
+    const std::int64_t k = std::max<std::int64_t>(1, std::int64_t(options_.cell_fraction * cells));
+    index = torch::randint(cells, {k}, generator, torch::kLong);
+  }
+  const auto x = index.div(g * g, "floor"), y = index.div(g, "floor").remainder(g),
+             z = index.remainder(g);
+  const auto cell = torch::stack({x, y, z}, -1).to(torch::kFloat);
+  const auto unit = (cell + torch::rand({index.size(0), 3}, generator, torch::kFloat)) / float(g);
+  const auto lo = torch::tensor({options_.aabb[0], options_.aabb[1], options_.aabb[2]}, torch::kFloat);
+  const auto hi = torch::tensor({options_.aabb[3], options_.aabb[4], options_.aabb[5]}, torch::kFloat);
+  const auto points = lo + unit * (hi - lo);
+  torch::Tensor sigma;
+  const std::int64_t chunk = 1 << 16;
+  std::vector<torch::Tensor> parts;
+  for (std::int64_t s = 0; s < points.size(0); s += chunk)
+    parts.push_back(density(points.narrow(0, s, std::min(chunk, points.size(0) - s))).to(torch::kFloat));
+  sigma = torch::cat(parts).view({-1});
+  auto flat = estimates_.view({-1});
+  // Decay every known estimate, then keep the larger of decayed and fresh values at the
+  // evaluated cells (a never-evaluated cell takes the fresh value).
+  flat.copy_(torch::where(flat >= 0, flat * float(options_.decay), flat));
+  const auto old = flat.index({index});
+  flat.index_put_({index}, torch::where(old < 0, sigma, torch::maximum(old, sigma)));
+  rebuild();
+}
+
+void OccupancyGrid::rebuild() {
+  const auto known = estimates_ >= 0;
+  const auto n_known = known.sum().item<std::int64_t>();
+  const double mean =
+      n_known > 0 ? (estimates_ * known.to(torch::kFloat)).sum().item<double>() / double(n_known) : 0.0;
+  const double cut = std::min(options_.threshold / options_.step_size, mean);
+  occupied_ = (estimates_ < 0) | (estimates_ > float(cut));
+}
+
+double OccupancyGrid::occupancy() const { return occupied_.to(torch::kFloat).mean().item<double>(); }
+
+void OccupancyGrid::set_estimates(const torch::Tensor& estimates) {
+  const std::int64_t g = options_.resolution;
+  TORCH_CHECK(estimates.dim() == 3 && estimates.size(0) == g && estimates.size(1) == g &&
+                  estimates.size(2) == g,
+              "OccupancyGrid::set_estimates: expected (", g, ", ", g, ", ", g, "), got ",
+              estimates.sizes());
+  estimates_ = estimates.to(torch::kFloat).contiguous().clone();
+  rebuild();
+}
+
+}  // namespace vc3d::rendering::nerf

@@ -1,0 +1,205 @@
+#include "vc3d/rendering/nerf/trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "vc3d/common/atomic_file.h"
+
+namespace vc3d::rendering::nerf {
+namespace {
+
+constexpr const char* kFormat = "vc3d-nerf-checkpoint-1";
+
+void require(bool ok, const std::string& field, double value, const std::string& expected) {
+  if (!ok) {
+    std::ostringstream s;
+    s << "TrainOptions." << field << " = " << value << ", expected " << expected;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
+  // SplitMix-style mixing so that neighbouring (seed, step) pairs give unrelated streams.
+  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return at::detail::createCPUGenerator(z ^ (z >> 31));
+}
+
+torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path))
+    throw std::runtime_error(path.string() + ": checkpoint not found");
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(path.string());
+    c10::IValue format;
+    ar.read("format", format);
+    if (!format.isString() || format.toStringRef() != kFormat) throw std::runtime_error("format");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path.string() + ": not a readable vc3d-nerf checkpoint (" +
+                             std::string(e.what()).substr(0, 120) + ")");
+  }
+  return ar;
+}
+
+void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path& path,
+                RadianceField& field, OccupancyGrid* grid) {
+  c10::IValue description;
+  ar.read("field_description", description);
+  if (!description.isString() || description.toStringRef() != field.describe())
+    throw std::runtime_error(path.string() + ": checkpoint holds field '" +
+                             (description.isString() ? description.toStringRef() : "?") +
+                             "', the config asks for '" + field.describe() + "'");
+  try {
+    torch::serialize::InputArchive sub;
+    ar.read("field", sub);
+    field.load(sub);
+    if (grid) {
+      torch::Tensor estimates;
+      ar.read("occupancy", estimates);
+      grid->set_estimates(estimates);
+    }
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path.string() + ": corrupt checkpoint (" +
+                             std::string(e.what_without_backtrace()).substr(0, 160) + ")");
+  }
+}
+
+}  // namespace
+
+void validate(const TrainOptions& o) {
+  require(o.batch_size >= 1, "batch_size", o.batch_size, ">= 1");
+  require(o.lr > 0, "lr", o.lr, "> 0");
+  if (o.lr_schedule != "step" && o.lr_schedule != "exponential")
+    throw std::invalid_argument("TrainOptions.lr_schedule = '" + o.lr_schedule +
+                                "', expected 'step' or 'exponential'");
+  require(o.lr_step_size >= 1, "lr_step_size", double(o.lr_step_size), ">= 1");
+  require(o.lr_gamma > 0 && o.lr_gamma <= 1, "lr_gamma", o.lr_gamma, "in (0, 1]");
+  require(o.lr_final_factor > 0 && o.lr_final_factor <= 1, "lr_final_factor", o.lr_final_factor,
+          "in (0, 1]");
+  require(o.max_steps >= 1, "max_steps", double(o.max_steps), ">= 1");
+  require(o.adam_beta1 >= 0 && o.adam_beta1 < 1, "adam_beta1", o.adam_beta1, "in [0, 1)");
+  require(o.adam_beta2 >= 0 && o.adam_beta2 < 1, "adam_beta2", o.adam_beta2, "in [0, 1)");
+  require(o.adam_eps > 0, "adam_eps", o.adam_eps, "> 0");
+  require(o.occupancy_update_every >= 1, "occupancy_update_every", o.occupancy_update_every, ">= 1");
+  require(o.occupancy_warmup_steps >= 0, "occupancy_warmup_steps", o.occupancy_warmup_steps, ">= 0");
+}
+
+NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
+                         const std::optional<OccupancyGridOptions>& grid,
+                         const TrainOptions& options, torch::Tensor pixels, torch::Tensor origins,
+                         torch::Tensor directions, torch::Tensor background)
+    : field_(std::move(field)), sampler_(sampler), options_(options) {
+  validate(options_);
+  validate(sampler_);
+  if (!field_) throw std::invalid_argument("NerfTrainer: field is null");
+  if (sampler_.type == "occupancy" && !grid)
+    throw std::invalid_argument("NerfTrainer: the 'occupancy' sampler needs occupancy-grid options");
+  if (grid) grid_.emplace(*grid);
+  TORCH_CHECK(pixels.dim() == 2 && pixels.size(1) == 3, "NerfTrainer: pixels must be (N, 3)");
+  TORCH_CHECK(origins.sizes() == pixels.sizes() && directions.sizes() == pixels.sizes(),
+              "NerfTrainer: origins and directions must be (N, 3) like pixels");
+  TORCH_CHECK(pixels.size(0) > 0, "NerfTrainer: no training pixels");
+  pixels_ = pixels.to(torch::kFloat).contiguous();
+  origins_ = origins.to(torch::kFloat).contiguous();
+  directions_ = directions.to(torch::kFloat).contiguous();
+  background_ = background.to(torch::kFloat).view({3});
+  optimizer_ = std::make_unique<torch::optim::Adam>(
+      field_->parameters(), torch::optim::AdamOptions(options_.lr)
+                                .betas({options_.adam_beta1, options_.adam_beta2})
+                                .eps(options_.adam_eps));
+}
+
+double NerfTrainer::learning_rate(std::int64_t step) const {
+  if (options_.lr_schedule == "step")
+    return options_.lr * std::pow(options_.lr_gamma, double(step / options_.lr_step_size));
+  const double progress = std::min(1.0, double(step) / double(options_.max_steps));
+  return options_.lr * std::pow(options_.lr_final_factor, progress);
+}
+
+StepStats NerfTrainer::step() {
+  const auto start = std::chrono::steady_clock::now();
+  at::Generator gen = step_generator(options_.seed, step_);
+  if (grid_ && step_ % options_.occupancy_update_every == 0) {
+    field_->eval();
+    grid_->update([&](const torch::Tensor& p) { return field_->density(p); }, gen,
+                  step_ < options_.occupancy_warmup_steps);
+    field_->train();
+  }
+  const auto index = torch::randint(pixels_.size(0), {options_.batch_size}, gen, torch::kLong);
+  const auto target = pixels_.index_select(0, index);
+  const double lr = learning_rate(step_);
+  for (auto& group : optimizer_->param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  optimizer_->zero_grad();
+  NerfRenderResult r = render_rays(*field_, origins_.index_select(0, index),
+                                   directions_.index_select(0, index), sampler_,
+                                   grid_ ? &*grid_ : nullptr, background_, true, gen);
+  const auto loss = torch::mse_loss(r.rgb, target);
+  loss.backward();
+  optimizer_->step();
+  StepStats stats;
+  stats.step = step_;
+  stats.loss = loss.item<double>();
+  stats.psnr = -10.0 * std::log10(std::max(stats.loss, 1e-12));
+  stats.lr = lr;
+  stats.n_rays = options_.batch_size;
+  stats.n_samples = r.n_samples;
+  stats.n_density_samples = r.n_density_samples;
+  ++step_;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  elapsed_ += stats.seconds;
+  return stats;
+}
+
+void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
+  torch::serialize::OutputArchive ar;
+  ar.write("format", c10::IValue(std::string(kFormat)));
+  ar.write("field_description", c10::IValue(field_->describe()));
+  ar.write("step", torch::tensor(step_, torch::kLong));
+  ar.write("elapsed_seconds", torch::tensor(elapsed_, torch::kDouble));
+  torch::serialize::OutputArchive field_ar, optim_ar;
+  field_->save(field_ar);
+  ar.write("field", field_ar);
+  optimizer_->save(optim_ar);
+  ar.write("optimizer", optim_ar);
+  if (grid_) ar.write("occupancy", grid_->estimates());
+  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+}
+
+void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
+  auto ar = open_checkpoint(path);
+  read_field(ar, path, *field_, grid_ ? &*grid_ : nullptr);
+  try {
+    torch::Tensor step, elapsed;
+    ar.read("step", step);
+    ar.read("elapsed_seconds", elapsed);
+    torch::serialize::InputArchive optim_ar;
+    ar.read("optimizer", optim_ar);
+    optimizer_->load(optim_ar);
+    step_ = step.item<std::int64_t>();
+    elapsed_ = elapsed.item<double>();
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path.string() + ": corrupt checkpoint (" +
+                             std::string(e.what_without_backtrace()).substr(0, 160) + ")");
+  }
+}
+
+std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceField& field,
+                                   OccupancyGrid* grid) {
+  auto ar = open_checkpoint(path);
+  read_field(ar, path, field, grid);
+  torch::Tensor step;
+  try {
+    ar.read("step", step);
+  } catch (const c10::Error&) {
+    throw std::runtime_error(path.string() + ": corrupt checkpoint (no step)");
+  }
+  return step.item<std::int64_t>();
+}
+
+}  // namespace vc3d::rendering::nerf

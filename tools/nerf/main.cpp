@@ -1,0 +1,308 @@
+// vc3d-nerf: trains, evaluates and renders NeRFs on Blender-format data (docs/nerf.md).
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "nerf_recipe.h"
+#include "progress.h"
+#include "tool_main.h"
+#include "vc3d/common/atomic_file.h"
+#include "vc3d/rendering/camera.h"
+#include "vc3d/rendering/image_io.h"
+#include "vc3d/rendering/rays.h"
+
+namespace fs = std::filesystem;
+namespace rn = vc3d::rendering::nerf;
+namespace vr = vc3d::rendering;
+using vc3d::tools::UsageError;
+using vc3d::tools::nerf::NerfRecipe;
+
+namespace {
+
+// Renders one camera's image (H, W, 3) with the field.
+torch::Tensor render_view(rn::RadianceField& field, const NerfRecipe& recipe,
+                          const rn::OccupancyGrid* grid, const vr::PerspectiveCamera& camera,
+                          std::int64_t* samples = nullptr) {
+  const vr::RayBundle rays = vr::get_rays_for_image(camera);
+  field.eval();
+  const auto r = rn::render_rays_chunked(field, rays.origins.to(torch::kFloat),
+                                         rays.directions.to(torch::kFloat), recipe.sampler, grid,
+                                         vc3d::tools::nerf::background_tensor(recipe),
+                                         recipe.render_chunk);
+  if (samples) *samples += r.n_samples + r.n_density_samples;
+  return r.rgb.view({camera.image_size.height, camera.image_size.width, 3});
+}
+
+std::string format(double v, int digits = 2) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+// The field and grid of `recipe`, loaded from --checkpoint or the shipped weights.
+struct LoadedModel {
+  std::shared_ptr<rn::RadianceField> field;
+  std::optional<rn::OccupancyGrid> grid;
+  fs::path weights;
+  std::int64_t steps = 0;
+};
+
+LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
+  LoadedModel m;
+  m.field = rn::make_field(recipe.field);
+  if (recipe.occupancy) m.grid.emplace(*recipe.occupancy);
+  if (!checkpoint.empty()) {
+    m.weights = checkpoint;
+  } else {
+    if (recipe.shipped_weights.empty())
+      throw UsageError("no --checkpoint given and the config names no render.weights");
+    m.weights = vc3d::tools::data_path(recipe.shipped_weights);
+  }
+  m.steps = rn::load_field_checkpoint(m.weights, *m.field, m.grid ? &*m.grid : nullptr);
+  m.field->eval();
+  return m;
+}
+
+int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool resume,
+              double max_minutes_flag) {
+  vc3d::tools::configure_threads(opts.threads);
+  auto config = vc3d::tools::load_config(opts);
+  NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  config.check_all_used();
+  vc3d::tools::write_resolved_config(opts, config);
+  const double max_minutes = max_minutes_flag > 0 ? max_minutes_flag : recipe.max_minutes;
+
+  std::cerr << "vc3d-nerf train: loading " << data << "\n";
+  const rn::BlenderSplit train = rn::load_blender_split(data, "train", recipe.data);
+  rn::BlenderOptions val_opts = recipe.data;
+  val_opts.max_views = recipe.n_val_views;
+  std::optional<rn::BlenderSplit> val;
+  if (recipe.n_val_views > 0) val = rn::load_blender_split(data, "test", val_opts);
+  auto [origins, directions] = rn::split_rays(train);
+  const auto pixels = train.images.reshape({-1, 3});
+  torch::manual_seed(recipe.seed);
+  auto field = rn::make_field(recipe.field);
+  rn::NerfTrainer trainer(field, recipe.sampler, recipe.occupancy, recipe.train, pixels, origins,
+                          directions, vc3d::tools::nerf::background_tensor(recipe));
+  const fs::path last = opts.output_dir / "checkpoint.pt";
+  nlohmann::json log = nlohmann::json::array();
+  const fs::path log_path = opts.output_dir / "train_log.json";
+  if (resume) {
+    if (!fs::exists(last)) throw UsageError("--resume: no checkpoint at " + last.string());
+    trainer.load_checkpoint(last);
+    if (fs::exists(log_path)) {
+      try {
+        std::ifstream in(log_path);
+        log = nlohmann::json::parse(in);
+      } catch (const std::exception&) {
+        log = nlohmann::json::array();
+      }
+    }
+    std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
+              << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
+  }
+  std::cerr << "vc3d-nerf train: " << field->describe() << ", " << train.images.size(0)
+            << " views " << train.width << "x" << train.height << ", sampler "
+            << recipe.sampler.type << ", " << torch::get_num_threads() << " threads\n";
+  std::vector<double> pending = recipe.checkpoint_minutes;
+  std::sort(pending.begin(), pending.end());
+  pending.erase(std::remove_if(pending.begin(), pending.end(),
+                               [&](double m) { return m * 60 <= trainer.elapsed_seconds(); }),
+                pending.end());
+  auto validate = [&]() -> double {
+    if (!val) return NAN;
+    double sum = 0;
+    for (std::size_t v = 0; v < val->cameras.size(); ++v)
+      sum += rn::psnr(render_view(*field, recipe, trainer.grid(), val->cameras[v]), val->images[v]);
+    field->train();
+    return sum / double(val->cameras.size());
+  };
+  auto save = [&](const fs::path& path) {
+    const auto t0 = std::chrono::steady_clock::now();
+    trainer.save_checkpoint(path);
+    vc3d::write_text_atomically(log_path, log.dump(1));
+    (void)t0;
+  };
+  const std::int64_t total = recipe.train.max_steps;
+  vc3d::tools::Progress progress("train", static_cast<std::size_t>(total));
+  double loss_acc = 0, samples_acc = 0, dens_acc = 0;
+  int acc_n = 0;
+  while (trainer.steps_done() < total &&
+         (max_minutes <= 0 || trainer.elapsed_seconds() < max_minutes * 60)) {
+    const rn::StepStats st = trainer.step();
+    loss_acc += st.loss;
+    samples_acc += double(st.n_samples) / st.n_rays;
+    dens_acc += double(st.n_density_samples) / st.n_rays;
+    ++acc_n;
+    const std::int64_t k = trainer.steps_done();
+    if (k % recipe.log_every == 0 || k == total) {
+      const double loss = loss_acc / acc_n;
+      nlohmann::json entry = {{"step", k},
+                              {"elapsed_s", trainer.elapsed_seconds()},
+                              {"loss", loss},
+                              {"psnr", -10 * std::log10(loss)},
+                              {"lr", st.lr},
+                              {"samples_per_ray", samples_acc / acc_n},
+                              {"density_samples_per_ray", dens_acc / acc_n}};
+      if (trainer.grid()) entry["occupancy"] = trainer.grid()->occupancy();
+      if (k % recipe.validate_every == 0 && val) {
+        const double v = validate();
+        entry["val_psnr"] = v;
+      }
+      std::string msg = "loss " + format(loss, 5) + " psnr " + format(-10 * std::log10(loss)) +
+                        " samples/ray " + format(samples_acc / acc_n, 1) + " t " +
+                        format(trainer.elapsed_seconds(), 0) + "s";
+      if (entry.contains("val_psnr")) msg += " val_psnr " + format(entry["val_psnr"].get<double>());
+      progress.update(static_cast<std::size_t>(k), msg);
+      log.push_back(entry);
+      loss_acc = samples_acc = dens_acc = 0;
+      acc_n = 0;
+    }
+    if (k % recipe.checkpoint_every == 0) save(last);
+    while (!pending.empty() && trainer.elapsed_seconds() >= pending.front() * 60) {
+      save(opts.output_dir / ("checkpoint_" + format(pending.front(), 0) + "min.pt"));
+      pending.erase(pending.begin());
+    }
+  }
+  const double final_val = validate();
+  nlohmann::json summary = {{"steps", trainer.steps_done()},
+                            {"elapsed_s", trainer.elapsed_seconds()},
+                            {"final_val_psnr", final_val},
+                            {"threads", torch::get_num_threads()},
+                            {"field", field->describe()}};
+  log.push_back({{"summary", summary}});
+  save(last);
+  progress.finish("done: " + std::to_string(trainer.steps_done()) + " steps in " +
+                  format(trainer.elapsed_seconds(), 0) + " s, val psnr " + format(final_val));
+  return 0;
+}
+
+int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
+                 const fs::path& checkpoint, int max_views) {
+  vc3d::tools::configure_threads(opts.threads);
+  auto config = vc3d::tools::load_config(opts);
+  NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  config.check_all_used();
+  vc3d::tools::write_resolved_config(opts, config);
+  LoadedModel model = load_model(recipe, checkpoint);
+  rn::BlenderOptions test_opts = recipe.data;
+  test_opts.max_views = max_views;
+  const rn::BlenderSplit test = rn::load_blender_split(data, "test", test_opts);
+  const std::int64_t V = test.images.size(0);
+  vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
+  nlohmann::json views = nlohmann::json::array();
+  double psnr_sum = 0, ssim_sum = 0;
+  std::int64_t samples = 0;
+  std::vector<torch::Tensor> top, bottom;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::int64_t v = 0; v < V; ++v) {
+    const auto image = render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
+                                   test.cameras[v], &samples);
+    const double p = rn::psnr(image, test.images[v]);
+    const double s = rn::ssim(image, test.images[v]);
+    psnr_sum += p;
+    ssim_sum += s;
+    views.push_back({{"file", test.files[v].filename().string()}, {"psnr", p}, {"ssim", s}});
+    if (v < recipe.grid_views) {
+      top.push_back(test.images[v]);
+      bottom.push_back(image);
+    }
+    progress.update(static_cast<std::size_t>(v + 1), "psnr " + format(psnr_sum / (v + 1)));
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double rays = double(V) * test.width * test.height;
+  nlohmann::json metrics = {{"psnr_mean", psnr_sum / V},
+                            {"ssim_mean", ssim_sum / V},
+                            {"n_views", V},
+                            {"image_size", {test.width, test.height}},
+                            {"weights", model.weights.string()},
+                            {"weights_steps", model.steps},
+                            {"field", model.field->describe()},
+                            {"sampler", recipe.sampler.type},
+                            {"render_seconds", seconds},
+                            {"render_rays_per_second", rays / seconds},
+                            {"samples_per_ray", double(samples) / rays},
+                            {"threads", torch::get_num_threads()},
+                            {"views", views}};
+  vc3d::write_text_atomically(opts.output_dir / "metrics.json", metrics.dump(2) + "\n");
+  if (!top.empty()) {
+    const auto grid = torch::cat({torch::cat(top, 1), torch::cat(bottom, 1)}, 0);
+    vr::write_png(opts.output_dir / "test_grid.png", grid);
+  }
+  progress.finish("mean psnr " + format(psnr_sum / V) + " dB, ssim " + format(ssim_sum / V, 4));
+  std::cout << metrics.dump(2) << "\n";
+  return 0;
+}
+
+int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views) {
+  vc3d::tools::configure_threads(opts.threads);
+  auto config = vc3d::tools::load_config(opts);
+  NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  config.check_all_used();
+  vc3d::tools::write_resolved_config(opts, config);
+  LoadedModel model = load_model(recipe, checkpoint);
+  vr::OrbitOptions orbit;
+  orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
+  orbit.radius = recipe.orbit_radius;
+  orbit.z_up = true;
+  orbit.height = recipe.orbit_height;
+  orbit.focal = recipe.orbit_focal;
+  orbit.image_size = vr::ImageSize{recipe.data.width, recipe.data.height};
+  const auto cameras = vr::orbit_cameras(orbit);
+  vc3d::tools::Progress progress("render", cameras.size());
+  std::vector<torch::Tensor> frames;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::int64_t samples = 0;
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    frames.push_back(render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
+                                 cameras[i], &samples));
+    progress.update(i + 1);
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  vr::write_gif(opts.output_dir / "render_nerf.gif", frames);
+  vr::write_png(opts.output_dir / "render_nerf_frame0.png", frames.front());
+  const double rays = double(cameras.size()) * orbit.image_size.width * orbit.image_size.height;
+  progress.finish("wrote " + (opts.output_dir / "render_nerf.gif").string() + " (" +
+                  format(rays / seconds, 0) + " rays/s, " + format(double(samples) / rays, 1) +
+                  " samples/ray)");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vc3d-nerf: train, evaluate and render NeRFs on Blender-format data"};
+  app.require_subcommand(1);
+  vc3d::tools::CommonOptions train_opts, eval_opts, render_opts;
+  fs::path train_data, eval_data, eval_ckpt, render_ckpt;
+  bool resume = false;
+  double max_minutes = 0;
+  int max_views = 0, render_views = 0;
+  auto* train = app.add_subcommand("train", "Train a field (checkpoints in --output-dir)");
+  vc3d::tools::add_common_options(*train, train_opts);
+  train->add_option("--data", train_data, "Blender-format dataset folder")->required();
+  train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt");
+  train->add_option("--max-minutes", max_minutes, "Training time budget (overrides the config)")
+      ->check(CLI::NonNegativeNumber);
+  auto* evaluate = app.add_subcommand("evaluate", "PSNR/SSIM over the test split -> metrics.json");
+  vc3d::tools::add_common_options(*evaluate, eval_opts);
+  evaluate->add_option("--data", eval_data, "Blender-format dataset folder")->required();
+  evaluate->add_option("--checkpoint", eval_ckpt, "Checkpoint (default: the shipped weights)");
+  evaluate->add_option("--max-views", max_views, "Evaluate the first N test views (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  auto* render = app.add_subcommand("render", "Render the course's orbit GIF (render_nerf.gif)");
+  vc3d::tools::add_common_options(*render, render_opts);
+  render->add_option("--checkpoint", render_ckpt, "Checkpoint (default: the shipped weights)");
+  render->add_option("--views", render_views, "Orbit frames (default: the config's, 20)")
+      ->check(CLI::NonNegativeNumber);
+  return vc3d::tools::tool_main(app, argc, argv, [&] {
+    if (*train) return run_train(train_opts, train_data, resume, max_minutes);
+    if (*evaluate) return run_evaluate(eval_opts, eval_data, eval_ckpt, max_views);
+    return run_render(render_opts, render_ckpt, render_views);
+  });
+}
