@@ -82,13 +82,12 @@ int main(int argc, char** argv) {
       vr::RenderOptions options;
       options.chunk_size = chunk;
       const double t = best_time(repeats, [&] { vr::render(*box, sampler, camera, options); });
-      // One float per sample streamed at samples_per_s: how many such streams memcpy could move.
+      // Ratio against a trivial kernel moving one float per sample (read + write) at memcpy speed.
       const double samples_per_s = rays * S / t;
       json << (first ? "\n" : ",\n") << "    {\"samples_per_ray\": " << S << ", \"chunk_size\": " << chunk
            << ", \"seconds\": " << t << ", \"rays_per_s\": " << rays / t
            << ", \"samples_per_s\": " << samples_per_s
-           << ", \"sample_GBps_per_float_stream\": " << samples_per_s * 4.0 / 1e9
-           << ", \"float_streams_at_memcpy_speed\": " << copy_gbs * 1e9 / (samples_per_s * 4.0) << "}";
+           << ", \"ratio_to_one_float_memcpy_per_sample\": " << samples_per_s / (copy_gbs * 1e9 / 8.0) << "}";
       first = false;
     }
   }
