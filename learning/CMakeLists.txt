@@ -1,10 +1,14 @@
 # vc3d::learning: point-set distances (libtorch ops), the cube dataset, single image to points.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(nlohmann_json 3 REQUIRED)
 vc3d_add_library(learning
   SOURCES
     src/nearest_neighbors.cpp
     src/chamfer_distance.cpp
     src/hausdorff_distance.cpp
     src/f_score.cpp
+    src/cube_dataset.cpp
+    src/image_to_points.cpp
+    src/points_training.cpp
   PUBLIC torch
-  PRIVATE vc3d::common OpenMP::OpenMP_CXX ${OpenCV_LIBS})
+  PRIVATE vc3d::common vc3d::geometry OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json)

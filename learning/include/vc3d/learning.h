@@ -5,3 +5,6 @@
 #include "vc3d/learning/f_score.h"
 #include "vc3d/learning/hausdorff_distance.h"
 #include "vc3d/learning/nearest_neighbors.h"
+#include "vc3d/learning/cube_dataset.h"
+#include "vc3d/learning/image_to_points.h"
+#include "vc3d/learning/points_training.h"

@@ -1,0 +1,72 @@
+// vc3d-points: single image to point cloud on the cube dataset (train one model, or run the
+// four-way Chamfer/Hausdorff x clean/noisy experiment).
+#include "tool_main.h"
+#include "vc3d/learning/points_training.h"
+
+#include <iostream>
+
+namespace {
+
+// Reads every key of configs/points.yaml into the run options (defaults where a key is absent).
+vc3d::learning::PointsRunOptions read_options(vc3d::tools::Config& c) {
+  vc3d::learning::PointsRunOptions o;
+  o.split.train_cubes = c.get<int>("split.train_cubes", o.split.train_cubes);
+  o.split.eval_cubes = c.get<int>("split.eval_cubes", o.split.eval_cubes);
+  o.split.seed = c.get<std::uint64_t>("split.seed", o.split.seed);
+  o.model.image_size = c.get<int>("model.image_size", o.model.image_size);
+  o.model.channels = c.get<int>("model.channels", o.model.channels);
+  o.model.feature_dim = c.get<int>("model.feature_dim", o.model.feature_dim);
+  o.model.num_points = c.get<int>("model.num_points", o.model.num_points);
+  o.model.decoder = c.get<std::string>("model.decoder", o.model.decoder);
+  o.train.epochs = c.get<int>("train.epochs", o.train.epochs);
+  o.train.batch_size = c.get<int>("train.batch_size", o.train.batch_size);
+  o.train.learning_rate = c.get<double>("train.learning_rate", o.train.learning_rate);
+  o.train.lr_decay = c.get<double>("train.lr_decay", o.train.lr_decay);
+  o.train.seed = c.get<std::uint64_t>("train.seed", o.train.seed);
+  o.train.fscore_threshold = c.get<double>("train.fscore_threshold", o.train.fscore_threshold);
+  o.train.eval_every = c.get<int>("train.eval_every", o.train.eval_every);
+  o.checkpoint_every = c.get<int>("output.checkpoint_every", o.checkpoint_every);
+  o.grid_views = c.get<int>("output.grid_views", o.grid_views);
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vc3d-points: single image to point cloud (Chamfer / Hausdorff losses) on the cube dataset"};
+  app.require_subcommand(1);
+  auto* train = app.add_subcommand("train", "train one model");
+  auto* experiment = app.add_subcommand("experiment", "train CD/HD x clean/noisy and write table.md, analysis.md");
+  vc3d::tools::CommonOptions train_opts, exp_opts;
+  vc3d::tools::add_common_options(*train, train_opts);
+  vc3d::tools::add_common_options(*experiment, exp_opts);
+  std::string train_data, exp_data, variant = "clean", loss = "chamfer";
+  train->add_option("--data", train_data, "cube dataset folder (vc3d-cubes output)")->required();
+  train->add_option("--variant", variant, "training targets")->check(CLI::IsMember({"clean", "noisy"}));
+  train->add_option("--loss", loss, "training loss")->check(CLI::IsMember({"chamfer", "hausdorff"}));
+  experiment->add_option("--data", exp_data, "cube dataset folder (vc3d-cubes output)")->required();
+  return vc3d::tools::tool_main(app, argc, argv, [&] {
+    const bool is_train = train->parsed();
+    vc3d::tools::CommonOptions& opts = is_train ? train_opts : exp_opts;
+    vc3d::tools::configure_threads(opts.threads);
+    auto config = vc3d::tools::load_config(opts);
+    vc3d::learning::PointsRunOptions o = read_options(config);
+    const int baseline_steps = config.get<int>("baseline.steps", 300);
+    config.check_all_used();
+    o.data_dir = is_train ? train_data : exp_data;
+    if (!std::filesystem::is_directory(o.data_dir / "clean"))
+      throw vc3d::tools::UsageError("--data " + o.data_dir.string() + " has no clean/ folder; expected vc3d-cubes output");
+    vc3d::tools::write_resolved_config(opts, config);
+    if (is_train) {
+      o.variant = variant;
+      o.train.loss = loss;
+      const auto r = vc3d::learning::run_points_training(o, opts.output_dir);
+      std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
+                << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
+    } else {
+      vc3d::learning::run_points_experiment(o, baseline_steps, opts.output_dir);
+      std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
+    }
+    return 0;
+  });
+}
