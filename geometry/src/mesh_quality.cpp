@@ -69,7 +69,7 @@ void sample_mesh(const TriangleMesh& mesh, int n, std::uint32_t seed, Points& po
 }
 
 Eigen::VectorXd point_to_mesh_distance(const Points& points, const TriangleMesh& mesh,
-                                       Points* closest_normals) {
+                                       Points* closest_normals, Eigen::VectorXd* signed_distance) {
   check_mesh(mesh, "point_to_mesh_distance: mesh");
   std::vector<Triangle> triangles;
   triangles.reserve(mesh.faces.rows());
@@ -82,6 +82,7 @@ Eigen::VectorXd point_to_mesh_distance(const Points& points, const TriangleMesh&
   tree.accelerate_distance_queries();
   Eigen::VectorXd d(points.rows());
   if (closest_normals) closest_normals->resize(points.rows(), 3);
+  if (signed_distance) signed_distance->resize(points.rows());
   // Build the search structure once before the parallel queries (the tree builds it lazily).
   if (points.rows() > 0) (void)tree.closest_point(K::Point_3(points(0, 0), points(0, 1), points(0, 2)));
 #pragma omp parallel for schedule(dynamic, 256)
@@ -89,11 +90,16 @@ Eigen::VectorXd point_to_mesh_distance(const Points& points, const TriangleMesh&
     const K::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
     const auto hit = tree.closest_point_and_primitive(q);
     d(i) = std::sqrt(CGAL::squared_distance(q, hit.first));
-    if (closest_normals) {
+    if (closest_normals || signed_distance) {
       const Eigen::Index f = hit.second - triangles.cbegin();
       Eigen::Vector3d n = (vertex(mesh, f, 1) - vertex(mesh, f, 0)).cross(vertex(mesh, f, 2) - vertex(mesh, f, 0));
       const double len = n.norm();
-      closest_normals->row(i) = len > 0 ? Eigen::RowVector3d((n / len).transpose()) : Eigen::RowVector3d::Zero();
+      if (len > 0) n /= len;
+      if (closest_normals) closest_normals->row(i) = len > 0 ? Eigen::RowVector3d(n.transpose()) : Eigen::RowVector3d::Zero();
+      if (signed_distance) {
+        const Eigen::Vector3d off(q.x() - hit.first.x(), q.y() - hit.first.y(), q.z() - hit.first.z());
+        (*signed_distance)(i) = off.dot(n) < 0 ? -d(i) : d(i);
+      }
     }
   }
   return d;
@@ -115,7 +121,9 @@ MeshQuality mesh_quality(const TriangleMesh& reconstruction, const TriangleMesh&
   Points sa, na, sb, nb, ca, cb;
   sample_mesh(reconstruction, options.samples, options.seed, sa, na);
   sample_mesh(reference, options.samples, options.seed + 1, sb, nb);
-  const Eigen::VectorXd da = point_to_mesh_distance(sa, reference, &ca);
+  Eigen::VectorXd sda;
+  const Eigen::VectorXd da = point_to_mesh_distance(sa, reference, &ca, &sda);
+  q.signed_offset = sda.mean();
   const Eigen::VectorXd db = point_to_mesh_distance(sb, reconstruction, &cb);
   q.accuracy = da.mean();
   q.completeness = db.mean();

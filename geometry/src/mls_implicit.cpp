@@ -117,12 +117,29 @@ double solve(const Context& ctx, const Eigen::Vector3d& x, double h, const std::
   }
 }
 
-double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bool& outside) {
+// `candidates` (radius mode, optional): a superset of the constraints within h of x, sorted by
+// index (one kd-tree query per narrow-band block instead of one per vertex).
+double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bool& outside,
+                    const std::vector<std::size_t>* candidates = nullptr) {
   const std::size_t* idx;
   const double* d2;
   std::size_t count;
   double h;
-  if (ctx.o.neighbours == MlsNeighbours::radius) {
+  if (candidates && ctx.o.neighbours == MlsNeighbours::radius) {
+    s.idx.clear();
+    s.d2.clear();
+    const double h2 = ctx.h * ctx.h;
+    const double* p = ctx.c->points.data();
+    for (const std::size_t i : *candidates) {
+      const double dx = p[3 * i] - x.x(), dy = p[3 * i + 1] - x.y(), dz = p[3 * i + 2] - x.z();
+      const double dd = dx * dx + dy * dy + dz * dz;
+      if (dd < h2) {
+        s.idx.push_back(i);
+        s.d2.push_back(dd);
+      }
+    }
+    h = ctx.h;
+  } else if (ctx.o.neighbours == MlsNeighbours::radius) {
     ctx.all->radius(x.data(), ctx.h, s.matches);
     s.idx.resize(s.matches.size());
     s.d2.resize(s.matches.size());
@@ -297,23 +314,38 @@ SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& 
   out.values.assign(active_list.size() * per_block, 0.0);
   std::int64_t outside_count = 0;
   const std::int64_t total = std::int64_t(active_list.size()) * per_block;
+  // One kd-tree query per block gathers the constraints within h of any of its vertices.
+  const double block_reach = ctx->h + 0.5 * std::sqrt(3.0) * (B - 1) * grid.voxel_size;
+  const bool gather = options.neighbours == MlsNeighbours::radius;
 #pragma omp parallel reduction(+ : outside_count)
   {
     Scratch s;
-#pragma omp for schedule(dynamic, 64)
-    for (std::int64_t t = 0; t < total; ++t) {
-      const std::int64_t b = active_list[t / per_block];
-      const int local = int(t % per_block);
+    std::vector<std::pair<std::size_t, double>> matches;
+    std::vector<std::size_t> candidates;
+#pragma omp for schedule(dynamic, 4)
+    for (std::int64_t a = 0; a < std::int64_t(active_list.size()); ++a) {
+      const std::int64_t b = active_list[a];
       const int bx = int(b % out.blocks.x()), by = int((b / out.blocks.x()) % out.blocks.y()),
                 bz = int(b / (std::int64_t(out.blocks.x()) * out.blocks.y()));
-      const int i = bx * B + local % B, j = by * B + (local / B) % B, k = bz * B + local / (B * B);
-      if (i >= nv.x() || j >= nv.y() || k >= nv.z()) {
-        out.values[t] = ctx->outside;  // past the grid's last vertex: never read by meshers
-        continue;
+      if (gather) {
+        const Eigen::Vector3d centre = grid.position(bx * B, by * B, bz * B) +
+                                       0.5 * (B - 1) * grid.voxel_size * Eigen::Vector3d::Ones();
+        ctx->all->radius(centre.data(), block_reach, matches);
+        candidates.resize(matches.size());
+        for (std::size_t t = 0; t < matches.size(); ++t) candidates[t] = matches[t].first;
+        std::sort(candidates.begin(), candidates.end());
       }
-      bool outside;
-      out.values[t] = evaluate_one(*ctx, grid.position(i, j, k), s, outside);
-      outside_count += outside ? 1 : 0;
+      for (int local = 0; local < per_block; ++local) {
+        const std::int64_t t = a * per_block + local;
+        const int i = bx * B + local % B, j = by * B + (local / B) % B, k = bz * B + local / (B * B);
+        if (i >= nv.x() || j >= nv.y() || k >= nv.z()) {
+          out.values[t] = ctx->outside;  // past the grid's last vertex: never read by meshers
+          continue;
+        }
+        bool outside;
+        out.values[t] = evaluate_one(*ctx, grid.position(i, j, k), s, outside, gather ? &candidates : nullptr);
+        outside_count += outside ? 1 : 0;
+      }
     }
   }
   // Tiles: the outside value of the block centre.

@@ -56,11 +56,15 @@ BOOST_AUTO_TEST_CASE(point_to_mesh_distance_is_exact_on_a_square) {
       2.0, 2.0, 1.0,     // beyond a corner: sqrt(1 + 1 + 1)
       0.0, 0.0, 0.0;     // on it
   Points normals;
-  const Eigen::VectorXd d = point_to_mesh_distance(q, m, &normals);
+  Eigen::VectorXd sd;
+  const Eigen::VectorXd d = point_to_mesh_distance(q, m, &normals, &sd);
   Eigen::VectorXd want(5);
   want << 0.5, 0.25, 1.0, std::sqrt(3.0), 0.0;
   BOOST_TEST(vc3d::testing::all_close(d, want, 1e-12));
   BOOST_TEST(std::abs(std::abs(normals(0, 2)) - 1.0) < 1e-12);
+  // The square's faces point to +z: points below are negative.
+  BOOST_TEST(sd(0) == 0.5);
+  BOOST_TEST(sd(1) == -0.25);
 }
 
 BOOST_AUTO_TEST_CASE(offset_squares_give_the_offset) {
@@ -93,6 +97,9 @@ BOOST_AUTO_TEST_CASE(concentric_spheres) {
   BOOST_TEST(std::abs(q.hausdorff - 0.05) < 0.01);
   BOOST_TEST(q.normal_consistency > 0.99);
   BOOST_TEST(std::abs(q.chamfer_rel - q.chamfer / q.diagonal) < 1e-15);
+  // a (r = 1) lies inside b (r = 1.05), whose faces point outwards: offset about -0.05.
+  BOOST_TEST(std::abs(q.signed_offset + 0.05) < 0.005);
+  BOOST_TEST(std::abs(mesh_quality(b, a, o).signed_offset - 0.05) < 0.005);
   // Identical meshes: zero.
   const MeshQuality same = mesh_quality(a, a, o);
   BOOST_TEST(same.chamfer < 1e-9);

@@ -115,10 +115,10 @@ int main(int argc, char** argv) {
     // Table (Markdown and CSV) and results.json.
     std::ostringstream md, csv;
     md << "| setting | method | degree | resolution | voxel size | support h | triangles | time (s) | "
-          "Chamfer | Chamfer / diag | Hausdorff | F-score@1% | normal consistency |\n"
-       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+          "Chamfer | Chamfer / diag | Hausdorff | F-score@1% | normal consistency | signed offset |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     csv << "setting,method,degree,resolution,voxel_size,support_radius,triangles,time_s,chamfer,"
-           "chamfer_rel,hausdorff,fscore,normal_consistency\n";
+           "chamfer_rel,hausdorff,fscore,normal_consistency,signed_offset\n";
     nlohmann::json results = nlohmann::json::array();
     for (const Row& r : rows) {
       const auto& o = r.setting.options;
@@ -140,10 +140,11 @@ int main(int argc, char** argv) {
       md << "| " << r.setting.name << " | " << g::to_string(o.method) << (mls ? "/" + g::to_string(o.mesher) : "")
          << " | " << deg << " | " << res << " | " << vox << " | " << h << " | " << rec.mesh.faces.rows() << " | "
          << fmt(rec.total_seconds, "%.2f") << " | " << fmt(q.chamfer) << " | " << fmt(q.chamfer_rel) << " | "
-         << fmt(q.hausdorff) << " | " << fmt(q.fscore, "%.4f") << " | " << fmt(q.normal_consistency, "%.4f") << " |\n";
+         << fmt(q.hausdorff) << " | " << fmt(q.fscore, "%.4f") << " | " << fmt(q.normal_consistency, "%.4f") << " | "
+         << fmt(q.signed_offset, "%.3g") << " |\n";
       csv << r.setting.name << "," << g::to_string(o.method) << "," << deg << "," << res << "," << vox << "," << h << ","
           << rec.mesh.faces.rows() << "," << rec.total_seconds << "," << q.chamfer << "," << q.chamfer_rel << ","
-          << q.hausdorff << "," << q.fscore << "," << q.normal_consistency << "\n";
+          << q.hausdorff << "," << q.fscore << "," << q.normal_consistency << "," << q.signed_offset << "\n";
     }
     vc3d::write_text_atomically(opts.output_dir / "table.md", md.str());
     vc3d::write_text_atomically(opts.output_dir / "table.csv", csv.str());
@@ -205,30 +206,47 @@ int main(int argc, char** argv) {
         << quality.samples << " samples per mesh).\n\n";
     if (d0 && d1) {
       const double c0 = d0->out.quality->chamfer, c1 = d1->out.quality->chamfer;
+      const double s0 = d0->out.quality->signed_offset, s1 = d1->out.quality->signed_offset;
       ans << "## f0 against f1\n\n"
-          << "At resolution " << base.resolution << ", f0 (degree 0) has Chamfer " << fmt(c0) << " and f1 (degree 1) "
-          << fmt(c1) << ": f1 is " << (c1 < c0 ? "closer to the scan by " : "farther from the scan by ")
-          << fmt(100 * std::abs(c0 - c1) / c0, "%.1f") << "%. Normal consistency: f0 "
-          << fmt(d0->out.quality->normal_consistency, "%.4f") << ", f1 " << fmt(d1->out.quality->normal_consistency, "%.4f")
-          << ". f0 is a weighted average of the constraint values (Shepard): its value at x does not follow the "
-             "surface's slope inside the support, so the zero set is pulled towards the centroid of the nearby "
-             "constraints (flattened bumps, rounded ears). f1 fits a plane per point, so it reproduces any "
-             "linear function exactly and follows the tangent plane; what is left is curvature inside the support.\n\n";
+          << "At resolution " << base.resolution << " (voxel " << fmt(d1->out.reconstruction.grid.voxel_size)
+          << ", support h = " << fmt(d1->out.reconstruction.mls_stats.radius) << "), f0 (degree 0) has Chamfer "
+          << fmt(c0) << " and f1 (degree 1) " << fmt(c1) << ": f1 is "
+          << (c1 < c0 ? "closer to the scan by " : "farther from the scan by ") << fmt(100 * std::abs(c0 - c1) / c0, "%.1f")
+          << "%. Their mean signed offsets from the scan are " << fmt(s0) << " (f0) and " << fmt(s1)
+          << " (f1; positive = outside). "
+          << "f0 is a weighted average of the constraint values (Shepard): it cannot represent a slope, so inside "
+             "the support it blends the +eps and -eps layers by their weights; on a convex part the inner (-eps) layer "
+             "lies closer to a surface point than the outer one, gets more weight, and pushes the zero set outwards "
+             "(inwards on a concave part); "
+             "f1 fits a plane per point (it reproduces any linear field exactly), so its error is the plane's "
+             "misfit to a curved surface, which pulls the zero set towards the centre of curvature. Both errors grow "
+             "like curvature x h^2 and, as the signs above show"
+          << ((s0 > 0) != (s1 > 0) ? " (opposite here)" : "") << ", they act in different directions; "
+          << "the sweep rows (mls-d1-r3s, mls-d1-r8s) show f1's error falling with a smaller support. "
+          << (c1 < c0 ? "Here f1's plane fit wins.\n\n" : "On this scan, at this support, f0's averaging error is the smaller one; f1 needs a smaller support (see mls-d1-r3s) to beat it.\n\n");
     }
     if (d1 && d2) {
       const double c1 = d1->out.quality->chamfer, c2 = d2->out.quality->chamfer;
       const double t1 = d1->out.reconstruction.total_seconds, t2 = d2->out.reconstruction.total_seconds;
+      const Row* d2wide = find("mls-d2-r8s");
       ans << "## Does f2 do better?\n\n"
           << (c2 < c1 ? "Yes, on this input: " : "No, not on this input: ") << "f2 has Chamfer " << fmt(c2) << " against f1's "
-          << fmt(c1) << " (" << (c2 < c1 ? "-" : "+") << fmt(100 * std::abs(c2 - c1) / c1, "%.1f") << "%), Hausdorff "
+          << fmt(c1) << " (" << (c2 < c1 ? "-" : "+") << fmt(100 * std::abs(c2 - c1) / c1, "%.1f") << "%), signed offset "
+          << fmt(d2->out.quality->signed_offset) << " against " << fmt(d1->out.quality->signed_offset) << ", Hausdorff "
           << fmt(d2->out.quality->hausdorff) << " against " << fmt(d1->out.quality->hausdorff) << ", and costs "
           << fmt(t2 / t1, "%.2f") << "x f1's time (" << fmt(t2, "%.2f") << " s against " << fmt(t1, "%.2f")
-          << " s). The 10-term basis also follows curvature inside the support, which a plane cannot, so on a smooth, "
-             "densely sampled scan it removes f1's curvature bias; but it needs at least 20 well-spread constraints per "
-             "vertex (more vertices get the outside value: "
-          << d2->out.reconstruction.mls_stats.outside_vertices << " against " << d1->out.reconstruction.mls_stats.outside_vertices
-          << "), its system is ill-conditioned where the neighbours are nearly coplanar (regularised here), and it "
-             "extrapolates wildly at the band's edge, across holes and at thin parts, where f1 stays stable.\n\n";
+          << " s). Why: the 10-term basis also represents curvature inside the support, which removes the "
+             "curvature x h^2 bias that f0 and f1 share. Why not always: it needs at least 20 well-spread "
+             "constraints per vertex (vertices given the outside value: "
+          << d2->out.reconstruction.mls_stats.outside_vertices << " for f2 against " << d1->out.reconstruction.mls_stats.outside_vertices
+          << " for f1), its system is ill-conditioned where the neighbours are nearly coplanar (a ridge keeps it finite), "
+             "and a quadratic extrapolates badly where the data are one-sided: at the band's edge, across the scan's "
+             "holes and at thin parts";
+      if (d2wide)
+        ans << " (with a wide support, mls-d2-r8s: Chamfer " << fmt(d2wide->out.quality->chamfer) << ", F-score "
+            << fmt(d2wide->out.quality->fscore, "%.3f") << ", " << d2wide->out.reconstruction.mesh.faces.rows()
+            << " triangles: spurious sheets appear)";
+      ans << ".\n\n";
     }
     if (d1 && cp) {
       ans << "## Against CGAL's Poisson\n\n"

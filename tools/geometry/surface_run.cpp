@@ -18,6 +18,7 @@ nlohmann::json to_json(const geometry::MeshQuality& q) {
           {"recall", q.recall},
           {"fscore_tau", q.tau},
           {"normal_consistency", q.normal_consistency},
+          {"signed_offset", q.signed_offset},
           {"reference_diagonal", q.diagonal}};
 }
 

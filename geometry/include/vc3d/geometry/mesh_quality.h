@@ -25,6 +25,9 @@ struct MeshQuality {
   double recall = 0;        ///< fraction of reference samples within tau of the reconstruction
   double fscore = 0;        ///< 2 P R / (P + R) (0 when both are 0)
   double normal_consistency = 0;  ///< mean |n_sample . n_closest face|, both directions
+  double signed_offset = 0; ///< mean signed distance of reconstruction samples to the reference,
+                            ///< positive on the side the reference's face normals point to
+                            ///< (outside for an outward-oriented reference): the shrink/grow bias
   double diagonal = 0;      ///< reference bbox diagonal
   double tau = 0;           ///< F-score threshold
   double chamfer_rel = 0, hausdorff_rel = 0;
@@ -38,12 +41,15 @@ void sample_mesh(const TriangleMesh& mesh, int n, std::uint32_t seed, Points& po
 
 /// Euclidean distance from each point to the closest point of the mesh's triangles
 /// (CGAL AABB tree, OpenMP over points); `closest_normals` (optional) gets the unit normal of the
-/// closest face. Throws std::invalid_argument for a mesh without faces.
+/// closest face; `signed_distance` (optional) the distance signed by which side of that face's
+/// plane the point lies on ((p - closest) . n). Throws std::invalid_argument for a mesh without
+/// faces.
 Eigen::VectorXd point_to_mesh_distance(const Points& points, const TriangleMesh& mesh,
-                                       Points* closest_normals = nullptr);
+                                       Points* closest_normals = nullptr,
+                                       Eigen::VectorXd* signed_distance = nullptr);
 
 /// Chamfer (symmetric mean of point-to-surface distances), Hausdorff, F-score at tau and normal
-/// consistency of `reconstruction` against `reference`.
+/// consistency of `reconstruction` against `reference`, plus the signed offset (bias).
 /// Throws std::invalid_argument for empty meshes or bad options.
 MeshQuality mesh_quality(const TriangleMesh& reconstruction, const TriangleMesh& reference,
                          const MeshQualityOptions& options = {});
