@@ -16,7 +16,7 @@
 namespace g = vc3d::geometry;
 
 int main(int argc, char** argv) {
-  CLI::App app{"surface_bench: MLS and reference reconstructions, time against quality (JSON)"};
+  CLI::App app{"surface_bench: MLS and reference reconstructions, time against quality (JSON)", "surface_bench"};
   std::string input = (std::filesystem::path(VC3D_DATA_DIR) / "bunny/bunny_3dvc_hw2_normals.ply").string();
   std::string reference =
       (std::filesystem::path(VC3D_SHARED_DATA_DIR) / "bunny/stanford_reconstruction/bun_zipper.ply").string();

@@ -8,7 +8,7 @@
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
   CLI::App app{"vc3d-reconstruct: reconstructs a surface from an oriented point cloud (MLS or a "
-               "reference method) and writes mesh.ply, constraints.ply, PNGs and metrics.json"};
+               "reference method) and writes mesh.ply, constraints.ply, PNGs and metrics.json", "vc3d-reconstruct"};
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts, /*config_required=*/false, /*output_required=*/true);
   std::string input, reference, method = "mls", mesher = "marching-cubes";

@@ -38,7 +38,7 @@ std::string fmt(double v, const char* f = "%.4g") {
 
 int main(int argc, char** argv) {
   CLI::App app{"vc3d-surface-experiment: MLS degrees 0/1/2, a small sweep and every reference "
-               "method against a reference mesh; writes a table, pictures and the answers"};
+               "method against a reference mesh; writes a table, pictures and the answers", "vc3d-surface-experiment"};
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts, false, true);
   std::string input, reference;

@@ -1,0 +1,98 @@
+// vc3d-reconstruct end to end: outputs on a small sphere, and one-line exit-2 failures on bad
+// input without half-written outputs.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <boost/test/unit_test.hpp>
+
+#include "test_util.h"
+#include "vc3d/geometry/ply_io.h"
+
+namespace fs = std::filesystem;
+using namespace vc3d::geometry;
+
+namespace {
+
+int run(const std::string& args, const fs::path& log) {
+  const std::string cmd = std::string(VC3D_BIN_DIR) + "/vc3d-reconstruct " + args + " > " + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_SUITE(reconstruct_tool)
+
+BOOST_AUTO_TEST_CASE(writes_every_output) {
+  const fs::path dir = test::temp_dir("tool");
+  const PointCloud sphere = test::sample_sphere(3000, 1.0, Eigen::Vector3d::Zero(), 50);
+  write_ply_points(dir / "sphere.ply", sphere);
+  // The sphere's own marching-cubes mesh at a finer resolution serves as the reference.
+  BOOST_TEST(run("--input " + (dir / "sphere.ply").string() + " --resolution 48 --output-dir " +
+                     (dir / "ref").string() + " --threads 2",
+                 dir / "log0.txt") == 0);
+  const int rc = run("--input " + (dir / "sphere.ply").string() + " --degree 2 --resolution 24 --reference " +
+                         (dir / "ref/mesh.ply").string() + " --set metrics.samples=2000 --set images.size=128 " +
+                         "--output-dir " + (dir / "out").string(),
+                     dir / "log1.txt");
+  BOOST_TEST(rc == 0, read(dir / "log1.txt"));
+  for (const char* f : {"mesh.ply", "constraints.ply", "constraints.png", "mesh.png", "metrics.json", "config.yaml"})
+    BOOST_TEST(fs::exists(dir / "out" / f), f);
+  const std::string metrics = read(dir / "out/metrics.json");
+  for (const char* key : {"\"voxel_size\"", "\"voxel_count\"", "\"time_s\"", "\"triangles\"", "\"chamfer\"",
+                          "\"hausdorff\"", "\"fscore\"", "\"normal_consistency\""})
+    BOOST_TEST(metrics.find(key) != std::string::npos, key);
+  const PointCloud constraints = read_ply_points(dir / "out/constraints.ply");
+  BOOST_TEST(constraints.points.rows() == 3 * 3000);
+  BOOST_TEST(constraints.has_colours());
+  const TriangleMesh mesh = read_ply_mesh(dir / "out/mesh.ply");
+  BOOST_TEST(mesh.faces.rows() > 500);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
+  const fs::path dir = test::temp_dir("tool");
+  const PointCloud sphere = test::sample_sphere(500, 1.0, Eigen::Vector3d::Zero(), 51);
+  write_ply_points(dir / "good.ply", sphere);
+  std::ifstream in(dir / "good.ply", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::ofstream(dir / "truncated.ply", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  const std::string good = (dir / "good.ply").string();
+  const struct {
+    std::string args;
+    const char* why;
+  } cases[] = {
+      {"--input " + (dir / "truncated.ply").string(), "truncated"},
+      {"--input " + (dir / "missing.ply").string(), "missing"},
+      {"--input " + good + " --degree 3", "degree"},
+      {"--input " + good + " --method magic", "method"},
+      {"--input " + good + " --mesher magic", "mesher"},
+      {"--input " + good + " --set mls.wieght=gaussian", "typo key"},
+      {"--input " + good + " --set mls.weight=box", "bad weight"},
+      {"--input " + good + " --set mls.radius=-1", "negative radius"},
+      {"--input " + good + " --reference " + good, "reference without faces"},
+  };
+  int n = 0;
+  for (const auto& c : cases) {
+    const fs::path out = dir / ("out" + std::to_string(n));
+    const fs::path log = dir / ("log" + std::to_string(n++) + ".txt");
+    BOOST_TEST(run(c.args + " --resolution 16 --output-dir " + out.string(), log) == 2, c.why);
+    const std::string text = read(log);
+    BOOST_TEST(text.find("vc3d-reconstruct:") != std::string::npos, c.why);
+    BOOST_TEST(!fs::exists(out / "mesh.ply"), c.why);
+  }
+  BOOST_TEST(run("--help", dir / "help.txt") == 0);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_SUITE_END()
