@@ -1,7 +1,11 @@
 #include "vc3d/rendering/image_io.h"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
+#include <unordered_map>
 #include <stdexcept>
 #include <string>
 
@@ -26,6 +30,82 @@ torch::Tensor to_bytes(const torch::Tensor& image) {
 std::string gif_error(const std::string& what, const std::filesystem::path& path, int code) {
   return what + " '" + path.string() + "': " +
          (GifErrorString(code) ? GifErrorString(code) : "unknown giflib error");
+}
+
+// Median-cut palette of at most 256 colours at full 8-bit precision (Heckbert 1982), returning the
+// palette and each pixel's index. Written here because giflib's GifQuantizeBuffer works on 5 bits
+// per channel, which darkens colours by up to 7 levels and bands smooth shading visibly.
+void median_cut(const std::uint8_t* rgb, std::size_t n, std::vector<GifColorType>& palette,
+                std::vector<GifByteType>& indices) {
+  std::unordered_map<std::uint32_t, std::uint32_t> histogram;
+  for (std::size_t i = 0; i < n; ++i) {
+    ++histogram[(std::uint32_t(rgb[3 * i]) << 16) | (std::uint32_t(rgb[3 * i + 1]) << 8) | rgb[3 * i + 2]];
+  }
+  struct Entry {
+    std::array<std::uint8_t, 3> c;
+    std::uint32_t count;
+  };
+  std::vector<Entry> colors;
+  colors.reserve(histogram.size());
+  for (const auto& [key, count] : histogram) {
+    colors.push_back({{std::uint8_t(key >> 16), std::uint8_t(key >> 8), std::uint8_t(key)}, count});
+  }
+  struct Box {
+    std::size_t begin, end;
+  };
+  std::vector<Box> boxes{{0, colors.size()}};
+  while (boxes.size() < 256) {
+    int best = -1, best_channel = 0, best_range = 0;
+    for (std::size_t b = 0; b < boxes.size(); ++b) {
+      if (boxes[b].end - boxes[b].begin < 2) continue;
+      for (int ch = 0; ch < 3; ++ch) {
+        int lo = 255, hi = 0;
+        for (std::size_t i = boxes[b].begin; i < boxes[b].end; ++i) {
+          lo = std::min<int>(lo, colors[i].c[ch]);
+          hi = std::max<int>(hi, colors[i].c[ch]);
+        }
+        if (hi - lo > best_range) {
+          best = int(b);
+          best_channel = ch;
+          best_range = hi - lo;
+        }
+      }
+    }
+    if (best < 0) break;  // every box holds a single colour
+    Box& box = boxes[std::size_t(best)];
+    std::sort(colors.begin() + std::ptrdiff_t(box.begin), colors.begin() + std::ptrdiff_t(box.end),
+              [&](const Entry& a, const Entry& b) { return a.c[best_channel] < b.c[best_channel]; });
+    std::uint64_t total = 0, running = 0;
+    for (std::size_t i = box.begin; i < box.end; ++i) total += colors[i].count;
+    std::size_t split = box.begin + 1;
+    for (std::size_t i = box.begin; i + 1 < box.end; ++i) {
+      running += colors[i].count;
+      split = i + 1;
+      if (2 * running >= total) break;
+    }
+    const Box upper{split, box.end};
+    box.end = split;
+    boxes.push_back(upper);
+  }
+  palette.assign(256, GifColorType{0, 0, 0});
+  std::unordered_map<std::uint32_t, GifByteType> index_of;
+  index_of.reserve(colors.size());
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    double sum[3] = {0, 0, 0}, weight = 0;
+    for (std::size_t i = boxes[b].begin; i < boxes[b].end; ++i) {
+      for (int ch = 0; ch < 3; ++ch) sum[ch] += double(colors[i].c[ch]) * colors[i].count;
+      weight += colors[i].count;
+      index_of[(std::uint32_t(colors[i].c[0]) << 16) | (std::uint32_t(colors[i].c[1]) << 8) |
+               colors[i].c[2]] = GifByteType(b);
+    }
+    palette[b] = GifColorType{GifByteType(std::lround(sum[0] / weight)),
+                              GifByteType(std::lround(sum[1] / weight)),
+                              GifByteType(std::lround(sum[2] / weight))};
+  }
+  indices.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    indices[i] = index_of[(std::uint32_t(rgb[3 * i]) << 16) | (std::uint32_t(rgb[3 * i + 1]) << 8) | rgb[3 * i + 2]];
+  }
 }
 
 }  // namespace
@@ -122,23 +202,14 @@ void write_gif(const std::filesystem::path& path, const std::vector<torch::Tenso
     check(EGifPutExtensionTrailer(gif), "write_gif: loop extension");
 
     const std::size_t n = std::size_t(H) * std::size_t(W);
-    std::vector<GifByteType> r(n), g(n), b(n), indices(n);
+    std::vector<GifColorType> palette;
+    std::vector<GifByteType> indices;
     for (const auto& frame : frames) {
       const torch::Tensor bytes = to_bytes(frame);
-      const std::uint8_t* p = bytes.data_ptr<std::uint8_t>();
-      for (std::size_t i = 0; i < n; ++i) {
-        r[i] = p[3 * i];
-        g[i] = p[3 * i + 1];
-        b[i] = p[3 * i + 2];
-      }
-      ColorMapObject* map = GifMakeMapObject(256, nullptr);
+      median_cut(bytes.data_ptr<std::uint8_t>(), n, palette, indices);
+      ColorMapObject* map = GifMakeMapObject(256, palette.data());
       if (!map) throw std::runtime_error("write_gif: out of memory");
       std::unique_ptr<ColorMapObject, void (*)(ColorMapObject*)> map_guard(map, GifFreeMapObject);
-      int map_size = 256;
-      if (GifQuantizeBuffer(unsigned(W), unsigned(H), &map_size, r.data(), g.data(), b.data(),
-                            indices.data(), map->Colors) != GIF_OK) {
-        throw std::runtime_error("write_gif: colour quantisation failed for '" + path.string() + "'");
-      }
       // Graphics control: no transparency, disposal "do not dispose", delay in 1/100 s.
       const unsigned char gce[4] = {0x04, static_cast<unsigned char>(options.delay_cs & 0xff),
                                     static_cast<unsigned char>((options.delay_cs >> 8) & 0xff), 0};

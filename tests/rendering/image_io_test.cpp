@@ -52,8 +52,7 @@ BOOST_AUTO_TEST_CASE(png_errors_and_no_partial_files) {
 }
 
 BOOST_AUTO_TEST_CASE(gif_round_trip_through_giflib) {
-  // giflib's median-cut quantiser works on 5 bits per channel, so colours come back within
-  // 8 levels of 255 (e.g. 255 -> 248); frames of few colours otherwise quantise exactly.
+  // Frames of at most 256 colours are stored exactly (8-bit rounding only).
   std::vector<torch::Tensor> frames;
   for (int k = 0; k < 3; ++k) {
     auto f = torch::zeros({12, 10, 3});
@@ -64,10 +63,19 @@ BOOST_AUTO_TEST_CASE(gif_round_trip_through_giflib) {
   vr::write_gif(path, frames, {5, 0});
   const auto back = vr::read_gif(path);
   BOOST_TEST(back.size() == 3u);
-  for (int k = 0; k < 3; ++k) BOOST_TEST(all_close(back[k], frames[k], 8.0 / 255.0));
+  for (int k = 0; k < 3; ++k) BOOST_TEST(all_close(back[k], frames[k], 0.0));
   const auto ramp = torch::linspace(0.0, 1.0, 64).view({1, 64, 1}).expand({8, 64, 3}).contiguous();
   vr::write_gif(path, {ramp});
-  BOOST_TEST(all_close(vr::read_gif(path)[0], ramp, 8.0 / 255.0 + 1e-6));
+  BOOST_TEST(all_close(vr::read_gif(path)[0], ramp, 0.5 / 255.0 + 1e-6));
+  // Many colours (smooth 2D gradient, 4096 distinct): median cut keeps every pixel close and the
+  // mean colour unbiased.
+  const auto u = torch::linspace(0.0, 1.0, 64);
+  const auto smooth = torch::stack({u.view({64, 1}).expand({64, 64}), u.view({1, 64}).expand({64, 64}),
+                                    torch::full({64, 64}, 0.5f)}, -1).contiguous();
+  vr::write_gif(path, {smooth});
+  const auto q = vr::read_gif(path)[0];
+  BOOST_TEST((q - smooth).abs().max().item<double>() < 8.0 / 255.0);
+  BOOST_TEST(std::abs((q - smooth).mean().item<double>()) < 0.5 / 255.0);
   BOOST_TEST(((fs::status(path).permissions() & fs::perms::others_read) != fs::perms::none));
 }
 

@@ -25,8 +25,8 @@ struct GifOptions {
 };
 
 /// Writes an animated GIF of `frames`, each (H, W, 3) RGB in [0, 1] of one common size, with
-/// giflib: every frame gets its own 256-colour palette from giflib's median-cut quantiser
-/// (GifQuantizeBuffer). Atomic. Throws std::invalid_argument for no frames, mismatched or bad
+/// giflib (the encoder): every frame gets its own palette of at most 256 colours by median cut
+/// (Heckbert 1982) at 8-bit precision; images of at most 256 colours are stored exactly. Atomic. Throws std::invalid_argument for no frames, mismatched or bad
 /// shapes, or bad options; std::runtime_error when giflib fails.
 void write_gif(const std::filesystem::path& path, const std::vector<torch::Tensor>& frames,
                const GifOptions& options = {});
