@@ -70,6 +70,12 @@ int main(int argc, char** argv) {
         o.resolution = res;
         run("mls-d" + std::to_string(d) + "-res" + std::to_string(res), o);
       }
+    for (int d : {1, 2}) {
+      g::ReconstructOptions o;
+      o.mls.degree = d;
+      o.trim_factor = 3;  // drop triangles farther than 3 point spacings from the data
+      run("mls-d" + std::to_string(d) + "-res128-trim3", o);
+    }
     nlohmann::json dense;
     if (!quick) {
       g::ReconstructOptions o;

@@ -1,6 +1,9 @@
 // PCL's Poisson, greedy projection triangulation and MLS smoothing, one translation unit.
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <fcntl.h>
+#include <unistd.h>
 #include <stdexcept>
 #include <string>
 
@@ -20,6 +23,31 @@ namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointNormal>;
 
+// PCL's Poisson prints diagnostics ("Vertex pair not in list") with printf on stdout, which would
+// corrupt a caller's stdout (benchmarks print JSON there): point fd 1 at /dev/null meanwhile.
+class SilenceStdout {
+ public:
+  SilenceStdout() {
+    std::fflush(stdout);
+    saved_ = ::dup(1);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && null >= 0) ::dup2(null, 1);
+    if (null >= 0) ::close(null);
+  }
+  ~SilenceStdout() {
+    std::fflush(stdout);
+    if (saved_ >= 0) {
+      ::dup2(saved_, 1);
+      ::close(saved_);
+    }
+  }
+  SilenceStdout(const SilenceStdout&) = delete;
+  SilenceStdout& operator=(const SilenceStdout&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
 Cloud::Ptr to_pcl(const PointCloud& cloud) {
   Cloud::Ptr out(new Cloud);
   out->resize(cloud.points.rows());
@@ -35,7 +63,8 @@ Cloud::Ptr to_pcl(const PointCloud& cloud) {
   return out;
 }
 
-TriangleMesh from_polygons(const Cloud& cloud, const std::vector<pcl::Vertices>& polygons) {
+template <typename PointT>
+TriangleMesh from_polygons(const pcl::PointCloud<PointT>& cloud, const std::vector<pcl::Vertices>& polygons) {
   TriangleMesh out;
   out.vertices.resize(cloud.size(), 3);
   for (std::size_t i = 0; i < cloud.size(); ++i) out.vertices.row(i) << cloud[i].x, cloud[i].y, cloud[i].z;
@@ -107,11 +136,14 @@ TriangleMesh pcl_reference(const PointCloud& cloud, ReferenceMethod method, cons
   poisson.setDepth(o.pcl_poisson_depth);
   poisson.setInputCloud(pcl_cloud);
   pcl::PolygonMesh mesh;
-  poisson.reconstruct(mesh);
+  {
+    const SilenceStdout quiet;
+    poisson.reconstruct(mesh);
+  }
   if (mesh.polygons.empty())
     throw std::runtime_error("PCL Poisson (depth " + std::to_string(o.pcl_poisson_depth) +
                              ") produced no triangles");
-  Cloud vertices;
+  pcl::PointCloud<pcl::PointXYZ> vertices;  // PCL's Poisson writes positions only
   pcl::fromPCLPointCloud2(mesh.cloud, vertices);
   return from_polygons(vertices, mesh.polygons);
 }

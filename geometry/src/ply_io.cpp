@@ -17,6 +17,7 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/PolygonMesh.h>
+#include <pcl/console/print.h>
 #include <pcl/io/ply_io.h>
 
 #include "vc3d/common/atomic_file.h"
@@ -198,6 +199,19 @@ class FieldReader {
   bool found_ = false;
 };
 
+// PCL prints a warning for every PLY property it has no callback for (faces when reading points,
+// extra vertex properties): silence its console while it reads, restore afterwards.
+class QuietPcl {
+ public:
+  QuietPcl() : saved_(pcl::console::getVerbosityLevel()) { pcl::console::setVerbosityLevel(pcl::console::L_ERROR); }
+  ~QuietPcl() { pcl::console::setVerbosityLevel(saved_); }
+  QuietPcl(const QuietPcl&) = delete;
+  QuietPcl& operator=(const QuietPcl&) = delete;
+
+ private:
+  pcl::console::VERBOSITY_LEVEL saved_;
+};
+
 const PlyElement* find_element(const PlyHeader& header, const std::string& name) {
   for (const auto& e : header.elements)
     if (e.name == name) return &e;
@@ -244,6 +258,7 @@ pcl::PCLPointCloud2 load_cloud(const fs::path& path, const PlyHeader& header) {
                              " has no vertex element with x, y and z properties");
   pcl::PCLPointCloud2 cloud;
   pcl::PLYReader reader;
+  const QuietPcl quiet;
   if (reader.read(path.string(), cloud) < 0)
     throw std::runtime_error("PCL could not read PLY file " + path.string());
   const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
@@ -360,6 +375,7 @@ TriangleMesh read_ply_mesh(const fs::path& path) {
   (void)load_cloud(path, header);  // validates the vertex element
   pcl::PolygonMesh mesh;
   pcl::PLYReader reader;
+  const QuietPcl quiet;
   if (reader.read(path.string(), mesh) < 0)
     throw std::runtime_error("PCL could not read PLY mesh " + path.string());
   TriangleMesh out;

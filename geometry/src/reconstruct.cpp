@@ -1,7 +1,11 @@
 #include "vc3d/geometry/reconstruct.h"
 
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
+#include <vector>
+
+#include "kd_tree.h"
 
 namespace vc3d::geometry {
 namespace {
@@ -21,6 +25,36 @@ class Stopwatch {
   Reconstruction& r_;
   std::chrono::steady_clock::time_point start_;
 };
+
+// Keeps the faces whose centroid lies within `max_distance` of an input point; drops the vertices
+// no face uses any more.
+TriangleMesh trim_far_faces(const TriangleMesh& mesh, const Points& points, double max_distance) {
+  const detail::KdTree tree(points);
+  std::vector<char> keep(mesh.faces.rows(), 0);
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+    const Eigen::RowVector3d c = (mesh.vertices.row(mesh.faces(f, 0)) + mesh.vertices.row(mesh.faces(f, 1)) +
+                                  mesh.vertices.row(mesh.faces(f, 2))) / 3.0;
+    keep[f] = tree.nearest(c.data()).second <= max_distance * max_distance;
+  }
+  std::vector<std::int32_t> remap(mesh.vertices.rows(), -1);
+  TriangleMesh out;
+  std::vector<Eigen::Index> faces;
+  std::int32_t next = 0;
+  for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+    if (!keep[f]) continue;
+    faces.push_back(f);
+    for (int k = 0; k < 3; ++k)
+      if (remap[mesh.faces(f, k)] < 0) remap[mesh.faces(f, k)] = next++;
+  }
+  out.vertices.resize(next, 3);
+  for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+    if (remap[v] >= 0) out.vertices.row(remap[v]) = mesh.vertices.row(v);
+  out.faces.resize(Eigen::Index(faces.size()), 3);
+  for (std::size_t t = 0; t < faces.size(); ++t)
+    for (int k = 0; k < 3; ++k) out.faces(t, k) = remap[mesh.faces(faces[t], k)];
+  return out;
+}
 
 }  // namespace
 
@@ -56,6 +90,9 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     throw std::invalid_argument("reconstruct: the cloud has " + std::to_string(input.points.rows()) +
                                 " points; expected >= 3");
   validate(input, "reconstruct: cloud");
+  if (!(options.trim_factor >= 0) || !std::isfinite(options.trim_factor))
+    throw std::invalid_argument("reconstruct: options.trim_factor = " + std::to_string(options.trim_factor) +
+                                "; expected >= 0");
   Reconstruction r;
   Stopwatch clock(r);
   const PointCloud* cloud = &input;
@@ -78,6 +115,10 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
       r.mesh = options.mesher == Mesher::cgal ? cgal_mesh_implicit(field, options.cgal_mesher)
                                               : marching_cubes(field, options.marching_cubes);
       clock.lap(options.mesher == Mesher::cgal ? "cgal-mesher" : "marching-cubes");
+      if (options.trim_factor > 0) {
+        r.mesh = trim_far_faces(r.mesh, cloud->points, options.trim_factor * mean_point_spacing(cloud->points));
+        clock.lap("trim");
+      }
       break;
     }
     case SurfaceMethod::cgal_poisson:

@@ -5,12 +5,14 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <boost/test/unit_test.hpp>
 
 #include "test_util.h"
 #include "vc3d/geometry/mesh_quality.h"
+#include "vc3d/geometry/offset_constraints.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/geometry/reconstruct.h"
 
@@ -115,6 +117,46 @@ BOOST_AUTO_TEST_CASE(pipeline_without_normals_and_on_a_torus) {
   BOOST_TEST(v - 3 * f / 2 + f == 0);
   const double volume = 2 * M_PI * M_PI * 1.0 * 0.35 * 0.35;
   BOOST_TEST(std::abs(mesh_signed_volume(r.mesh) / volume - 1) < 0.03);
+}
+
+BOOST_AUTO_TEST_CASE(trim_removes_surface_away_from_the_data) {
+  // An open hemisphere: MLS closes it with a sheet far from the points; trimming removes it.
+  const PointCloud sphere = test::sample_sphere(6000, 1.0, Eigen::Vector3d::Zero(), 47);
+  PointCloud half;
+  std::vector<Eigen::Index> keep;
+  for (Eigen::Index i = 0; i < sphere.points.rows(); ++i)
+    if (sphere.points(i, 2) > 0) keep.push_back(i);
+  half.points.resize(keep.size(), 3);
+  half.normals.resize(keep.size(), 3);
+  for (std::size_t t = 0; t < keep.size(); ++t) {
+    half.points.row(t) = sphere.points.row(keep[t]);
+    half.normals.row(t) = sphere.normals.row(keep[t]);
+  }
+  ReconstructOptions o;
+  o.resolution = 40;
+  const Reconstruction closed = reconstruct(half, o);
+  o.trim_factor = 3;
+  const Reconstruction trimmed = reconstruct(half, o);
+  BOOST_TEST(trimmed.mesh.faces.rows() < closed.mesh.faces.rows());
+  BOOST_TEST(count_boundary_edges(trimmed.mesh) > 0);
+  const double limit = 3 * mean_point_spacing(half.points);
+  for (Eigen::Index f = 0; f < trimmed.mesh.faces.rows(); ++f) {
+    const Eigen::RowVector3d c = (trimmed.mesh.vertices.row(trimmed.mesh.faces(f, 0)) +
+                                  trimmed.mesh.vertices.row(trimmed.mesh.faces(f, 1)) +
+                                  trimmed.mesh.vertices.row(trimmed.mesh.faces(f, 2))) / 3.0;
+    double best = 1e300;
+    for (Eigen::Index i = 0; i < half.points.rows(); ++i) best = std::min(best, (half.points.row(i) - c).norm());
+    BOOST_TEST_REQUIRE(best <= limit);
+  }
+  // On a closed sphere only the random sampling's widest gaps lose faces (under 1%).
+  const PointCloud full = test::sample_sphere(6000, 1.0, Eigen::Vector3d::Zero(), 48);
+  o.trim_factor = 0;
+  const Eigen::Index untrimmed = reconstruct(full, o).mesh.faces.rows();
+  o.trim_factor = 3;
+  const Reconstruction all = reconstruct(full, o);
+  BOOST_TEST(all.mesh.faces.rows() > 0.99 * untrimmed);
+  o.trim_factor = -1;
+  BOOST_CHECK_THROW(reconstruct(full, o), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(other_scales) {

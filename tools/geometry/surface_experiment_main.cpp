@@ -84,6 +84,8 @@ int main(int argc, char** argv) {
       sweep("mls-d1-gauss", [](g::ReconstructOptions& o) { o.mls.weight = g::MlsWeight::gaussian; });
       sweep("mls-d1-res64", [](g::ReconstructOptions& o) { o.resolution = 64; });
       sweep("mls-d1-res256", [](g::ReconstructOptions& o) { o.resolution = 256; });
+      sweep("mls-d1-trim3", [](g::ReconstructOptions& o) { o.trim_factor = 3; });
+      sweep("mls-d2-trim3", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.trim_factor = 3; });
       sweep("mls-d1-cgal-mesher", [](g::ReconstructOptions& o) { o.mesher = g::Mesher::cgal; });
     }
     std::vector<g::SurfaceMethod> refs = {g::SurfaceMethod::cgal_poisson, g::SurfaceMethod::pcl_greedy};

@@ -132,6 +132,7 @@ void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   o.constraints.initial_epsilon = vc3d::tools::surface::read<double>(config, "constraints.initial_epsilon", o.constraints.initial_epsilon);
   o.constraints.max_halvings = vc3d::tools::surface::read<int>(config, "constraints.max_halvings", o.constraints.max_halvings);
   o.margin_fraction = vc3d::tools::surface::read<double>(config, "grid.margin_fraction", o.margin_fraction);
+  o.trim_factor = vc3d::tools::surface::read<double>(config, "trim_factor", o.trim_factor);
   o.marching_cubes.iso_value = vc3d::tools::surface::read<double>(config, "marching_cubes.iso_value", o.marching_cubes.iso_value);
   o.cgal_mesher.angle_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
   o.cgal_mesher.radius_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.radius_bound", o.cgal_mesher.radius_bound);

@@ -34,6 +34,9 @@ struct ReconstructOptions {
   MlsOptions mls;                             // MLS fit
   MarchingCubesOptions marching_cubes;        // mesher options
   CgalMesherOptions cgal_mesher;
+  double trim_factor = 0.0;                   // MLS: drop triangles whose centroid is farther than
+                                              // trim_factor x mean point spacing from every input
+                                              // point (0: keep all; the surface then closes holes)
   ReferenceOptions reference;                 // reference methods
   NormalEstimationOptions normals;            // used only when the input has no normals
 };
