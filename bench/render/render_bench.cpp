@@ -118,8 +118,12 @@ int main(int argc, char** argv) {
   }
 
   // Speed against error: PSNR of the colour against a reference_samples render.
+  // Chunks of 4096 rays keep the 1024-sample reference under ~0.5 GB.
+  vr::RenderOptions small_chunks;
+  small_chunks.chunk_size = 4096;
   const auto t_ref0 = Clock::now();
-  const auto reference = vr::render(*box, vr::StratifiedSampler(reference_samples, 0.0, 5.0), camera);
+  const auto reference =
+      vr::render(*box, vr::StratifiedSampler(reference_samples, 0.0, 5.0), camera, small_chunks);
   const double t_ref = seconds_since(t_ref0);
   json << "  \"reference\": {\"samples_per_ray\": " << reference_samples << ", \"seconds\": " << t_ref
        << "},\n  \"speed_vs_error\": [";
@@ -127,7 +131,7 @@ int main(int argc, char** argv) {
   for (int S : {16, 32, 64, 128, 256, 512}) {
     const vr::StratifiedSampler sampler(S, 0.0, 5.0);
     vr::RenderOutput out;
-    const double t = best_time(1, [&] { out = vr::render(*box, sampler, camera); });
+    const double t = best_time(1, [&] { out = vr::render(*box, sampler, camera, small_chunks); });
     json << (first ? "\n" : ",\n") << "    {\"samples_per_ray\": " << S << ", \"seconds\": " << t
          << ", \"speedup_vs_reference\": " << t_ref / t
          << ", \"psnr_color_dB\": " << psnr(out.color, reference.color)
