@@ -177,6 +177,7 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
                             {"field", field->describe()}};
   log.push_back({{"summary", summary}});
   save(last);
+  trainer.save_weights(opts.output_dir / "weights.pt");
   progress.finish("done: " + std::to_string(trainer.steps_done()) + " steps in " +
                   format(trainer.elapsed_seconds(), 0) + " s, val psnr " + format(final_val));
   return 0;
@@ -273,6 +274,18 @@ int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
   return 0;
 }
 
+int run_export(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint,
+               const fs::path& output) {
+  auto config = vc3d::tools::load_config(opts);
+  NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  config.check_all_used();
+  if (checkpoint.empty()) throw UsageError("export needs --checkpoint");
+  LoadedModel model = load_model(recipe, checkpoint);
+  rn::save_field_weights(output, *model.field, model.grid ? &*model.grid : nullptr, model.steps);
+  std::cerr << "vc3d-nerf export: wrote " << output << " (" << fs::file_size(output) << " bytes)\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -300,7 +313,14 @@ int main(int argc, char** argv) {
   render->add_option("--checkpoint", render_ckpt, "Checkpoint (default: the shipped weights)");
   render->add_option("--views", render_views, "Orbit frames (default: the config's, 20)")
       ->check(CLI::NonNegativeNumber);
+  vc3d::tools::CommonOptions export_opts;
+  fs::path export_ckpt, export_out;
+  auto* exporter = app.add_subcommand("export", "Write the weights-only file of a checkpoint (for data/)");
+  vc3d::tools::add_common_options(*exporter, export_opts, true, false);
+  exporter->add_option("--checkpoint", export_ckpt, "Training checkpoint")->required();
+  exporter->add_option("--output", export_out, "Weights file to write")->required();
   return vc3d::tools::tool_main(app, argc, argv, [&] {
+    if (*exporter) return run_export(export_opts, export_ckpt, export_out);
     if (*train) return run_train(train_opts, train_data, resume, max_minutes);
     if (*evaluate) return run_evaluate(eval_opts, eval_data, eval_ckpt, max_views);
     return run_render(render_opts, render_ckpt, render_views);

@@ -171,6 +171,23 @@ void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
   write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
 }
 
+void NerfTrainer::save_weights(const std::filesystem::path& path) const {
+  save_field_weights(path, *field_, grid_ ? &*grid_ : nullptr, step_);
+}
+
+void save_field_weights(const std::filesystem::path& path, RadianceField& field,
+                        const OccupancyGrid* grid, std::int64_t steps) {
+  torch::serialize::OutputArchive ar;
+  ar.write("format", c10::IValue(std::string(kFormat)));
+  ar.write("field_description", c10::IValue(field.describe()));
+  ar.write("step", torch::tensor(steps, torch::kLong));
+  torch::serialize::OutputArchive field_ar;
+  field.save(field_ar);
+  ar.write("field", field_ar);
+  if (grid) ar.write("occupancy", grid->estimates());
+  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+}
+
 void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, *field_, grid_ ? &*grid_ : nullptr);

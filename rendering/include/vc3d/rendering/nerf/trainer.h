@@ -74,6 +74,9 @@ class NerfTrainer {
 
   /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time).
   void save_checkpoint(const std::filesystem::path& path) const;
+  /// Writes only what rendering needs (field, grid, step) to `path` atomically: the shipped
+  /// weights. load_field_checkpoint() reads it; load_checkpoint() does not (no optimiser).
+  void save_weights(const std::filesystem::path& path) const;
   /// Restores a state written by save_checkpoint() with the same field architecture.
   /// Throws std::runtime_error naming the path when it is missing, corrupt or does not match.
   void load_checkpoint(const std::filesystem::path& path);
@@ -88,6 +91,11 @@ class NerfTrainer {
   std::int64_t step_ = 0;
   double elapsed_ = 0;
 };
+
+/// Writes the field, the occupancy grid (when given) and `steps` as a weights file readable by
+/// load_field_checkpoint() (what NerfTrainer::save_weights writes), atomically.
+void save_field_weights(const std::filesystem::path& path, RadianceField& field,
+                        const OccupancyGrid* grid, std::int64_t steps);
 
 /// Loads the field (and, when `grid` is given, the occupancy grid) of a checkpoint written by
 /// NerfTrainer::save_checkpoint: for rendering and evaluation. Throws std::runtime_error naming

@@ -1,0 +1,145 @@
+// Inverse-CDF sampling, packed marching and packed compositing against slow references.
+#include <cmath>
+#include <vector>
+
+#include <boost/test/unit_test.hpp>
+
+#include "compare_tensor.h"
+#include "vc3d/rendering/nerf/inverse_cdf.h"
+#include "vc3d/rendering/nerf/packed_compositing.h"
+#include "vc3d/rendering/nerf/ray_marching.h"
+
+namespace rn = vc3d::rendering::nerf;
+using vc3d::testing::all_close;
+
+BOOST_AUTO_TEST_SUITE(sampling)
+
+// Reference: the inverse of the piecewise-linear CDF at u, by a per-ray scan over the bins.
+BOOST_AUTO_TEST_CASE(inverse_cdf_quantiles_match_reference) {
+  torch::manual_seed(5);
+  const int R = 3, S = 7, n = 11;
+  auto bins = std::get<0>(torch::rand({R, S + 1}, torch::kDouble).mul(4).add(2).sort(1));
+  auto weights = torch::rand({R, S}, torch::kDouble);
+  weights[1].zero_();  // all-zero weights: uniform in the (unequal) bins' mass of 1e-5 each
+  const auto got = rn::sample_pdf(bins, weights, n, /*deterministic=*/true);
+  auto expected = torch::empty({R, n}, torch::kDouble);
+  for (int r = 0; r < R; ++r) {
+    std::vector<double> w(S);
+    double total = 0;
+    for (int i = 0; i < S; ++i) total += (w[i] = weights[r][i].item<double>() + 1e-5);
+    for (int k = 0; k < n; ++k) {
+      const double u = (k + 0.5) / n;
+      double acc = 0;
+      for (int i = 0; i < S; ++i) {
+        const double p = w[i] / total;
+        if (u < acc + p || i == S - 1) {
+          const double lo = bins[r][i].item<double>(), hi = bins[r][i + 1].item<double>();
+          expected[r][k] = lo + (u - acc) / p * (hi - lo);
+          break;
+        }
+        acc += p;
+      }
+    }
+  }
+  BOOST_TEST(all_close(got, expected, 1e-9));
+}
+
+BOOST_AUTO_TEST_CASE(random_samples_follow_the_weights) {
+  auto gen = at::detail::createCPUGenerator(11);
+  const auto bins = torch::linspace(0, 1, 5, torch::kDouble).unsqueeze(0);  // 4 bins of 0.25
+  const auto weights = torch::tensor({{0.1, 0.0, 0.6, 0.3}}, torch::kDouble);
+  const int n = 20000;
+  const auto t = rn::sample_pdf(bins, weights, n, false, gen);
+  BOOST_TEST(bool((t.select(0, 0).diff() >= 0).all().item<bool>()));
+  const auto bin = (t * 4).floor().clamp(0, 3).to(torch::kLong).view({-1});
+  const auto counts = torch::bincount(bin, {}, 4).to(torch::kDouble) / n;
+  // Binomial standard error sqrt(p (1 - p) / n) <= 0.0036: 5 sigma.
+  BOOST_TEST(all_close(counts, torch::tensor({0.1, 0.0, 0.6, 0.3}, torch::kDouble), 0.018));
+}
+
+BOOST_AUTO_TEST_CASE(march_without_grid_tiles_the_box) {
+  // One ray along +x through the box [-1, 1]^3 from x = -3: inside from t = 2 to t = 4.
+  const auto o = torch::tensor({{-3.0f, 0.1f, 0.2f}});
+  const auto d = torch::tensor({{1.0f, 0.0f, 0.0f}});
+  rn::MarchOptions m;
+  m.aabb = {-1, -1, -1, 1, 1, 1};
+  m.step_size = 0.25;
+  const auto s = rn::march_rays(o, d, torch::tensor({0.0f}), torch::tensor({10.0f}), torch::Tensor(),
+                                torch::Tensor(), m);
+  BOOST_TEST(s.size() == 8);
+  BOOST_TEST(s.t_starts[0].item<float>() == 2.0f);
+  BOOST_TEST(s.t_ends[7].item<float>() == 4.0f);
+  // An occupancy grid with only the cell x in [0, 1) occupied (G = 2) keeps 4 steps.
+  auto occ = torch::zeros({2, 2, 2}, torch::kBool);
+  occ.index_put_({1}, true);
+  const auto s2 = rn::march_rays(o, d, torch::tensor({0.0f}), torch::tensor({10.0f}), occ,
+                                 torch::Tensor(), m);
+  BOOST_TEST(s2.size() == 4);
+  BOOST_TEST(s2.t_starts[0].item<float>() == 3.0f);
+  // A ray missing the box gets no samples; max_samples_per_ray stops early and reports where.
+  m.max_samples_per_ray = 3;
+  const auto s3 = rn::march_rays(torch::cat({o, torch::tensor({{-3.0f, 5.0f, 0.0f}})}),
+                                 torch::cat({d, d}), torch::zeros({2}), torch::full({2}, 10.0f),
+                                 torch::Tensor(), torch::Tensor(), m);
+  BOOST_TEST(s3.size() == 3);
+  BOOST_TEST(s3.offsets[2].item<std::int64_t>() == 3);
+  BOOST_TEST(s3.t_next[0].item<float>() == 2.75f);
+}
+
+BOOST_AUTO_TEST_CASE(compositing_matches_per_ray_loop_and_gradients) {
+  torch::manual_seed(6);
+  // Three rays with 4, 0 and 3 samples.
+  rn::PackedSamples s;
+  s.ray_indices = torch::tensor({0, 0, 0, 0, 2, 2, 2}, torch::kLong);
+  s.offsets = torch::tensor({0, 4, 4, 7}, torch::kLong);
+  s.t_starts = torch::tensor({1.0f, 1.5f, 2.0f, 2.7f, 0.5f, 0.9f, 1.0f});
+  s.t_ends = torch::tensor({1.5f, 2.0f, 2.7f, 3.0f, 0.9f, 1.0f, 2.0f});
+  const auto sigma = torch::rand({7}, torch::kDouble) * 3;
+  const auto rgb = torch::rand({7, 3}, torch::kDouble);
+  const auto bg = torch::tensor({0.2, 0.3, 0.4}, torch::kDouble);
+  const auto c = rn::composite_packed(sigma, rgb, s, bg);
+  auto expected = torch::zeros({3, 3}, torch::kDouble);
+  for (int r = 0; r < 3; ++r) {
+    double T = 1, acc = 0;
+    for (int i = s.offsets[r].item<int>(); i < s.offsets[r + 1].item<int>(); ++i) {
+      const double delta = s.t_ends[i].item<double>() - s.t_starts[i].item<double>();
+      const double w = T * (1 - std::exp(-sigma[i].item<double>() * delta));
+      expected[r] += w * rgb[i];
+      acc += w;
+      T *= std::exp(-sigma[i].item<double>() * delta);
+    }
+    expected[r] += (1 - acc) * bg;
+  }
+  BOOST_TEST(all_close(c.rgb, expected, 1e-6));
+  BOOST_TEST(all_close(c.rgb[1], bg, 1e-12));  // empty ray: background
+  auto loss = [&](const torch::Tensor& sg) {
+    return (rn::composite_packed(sg, rgb, s, bg).rgb * torch::tensor({1.0, -2.0, 0.5}, torch::kDouble)).sum();
+  };
+  BOOST_TEST(all_close(vc3d::testing::autograd_gradient(loss, sigma),
+                       vc3d::testing::numerical_gradient(loss, sigma), 1e-6));
+  // Chunked compositing: splitting ray 0 after two samples with the first chunk's optical depth
+  // gives the same colour.
+  rn::PackedSamples a, b;
+  a.ray_indices = torch::tensor({0, 0}, torch::kLong);
+  a.offsets = torch::tensor({0, 2}, torch::kLong);
+  a.t_starts = s.t_starts.narrow(0, 0, 2);
+  a.t_ends = s.t_ends.narrow(0, 0, 2);
+  b = a;
+  b.t_starts = s.t_starts.narrow(0, 2, 2);
+  b.t_ends = s.t_ends.narrow(0, 2, 2);
+  const auto ca = rn::composite_packed(sigma.narrow(0, 0, 2), rgb.narrow(0, 0, 2), a, torch::Tensor());
+  const auto cb = rn::composite_packed(sigma.narrow(0, 2, 2), rgb.narrow(0, 2, 2), b, torch::Tensor(),
+                                       ca.optical_depth);
+  BOOST_TEST(all_close(ca.rgb[0] + cb.rgb[0] + (1 - ca.opacity[0] - cb.opacity[0]) * bg, expected[0], 1e-6));
+}
+
+BOOST_AUTO_TEST_CASE(bad_options_are_rejected) {
+  BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 4}), torch::zeros({2, 4}), 3, true), c10::Error);
+  BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 5}), torch::zeros({2, 4}), 0, true), std::invalid_argument);
+  rn::MarchOptions m;
+  m.step_size = 0;
+  BOOST_CHECK_THROW(rn::validate(m), std::invalid_argument);
+  BOOST_CHECK_THROW(rn::uniform_samples(2, 3.0, 2.0, 4), std::invalid_argument);
+}
+
+BOOST_AUTO_TEST_SUITE_END()

@@ -1,0 +1,186 @@
+// Training on a fixture rendered with the project's renderer: a two-step smoke test of both
+// recipes (configs/nerf_lego.yaml, configs/nerf_lego_fast.yaml), resume equivalence, checkpoint
+// errors, and the tool's exit codes on bad input.
+#include <cstdlib>
+#include <fstream>
+
+#include <boost/test/unit_test.hpp>
+#include <omp.h>
+
+#include "compare_tensor.h"
+#include "config.h"
+#include "fixture.h"
+#include "nerf_recipe.h"
+#include "vc3d/rendering/nerf.h"
+
+namespace rn = vc3d::rendering::nerf;
+namespace fs = std::filesystem;
+using vc3d::testing::TempDir;
+
+namespace {
+
+struct Fixture {
+  TempDir dir{"vc3d_nerf_fixture"};
+  Fixture() {
+    vc3d::testing::write_box_fixture(dir.path, "train", 6, 24);
+    vc3d::testing::write_box_fixture(dir.path, "test", 2, 24, 0.4);
+  }
+};
+
+// A shipped recipe shrunk for a test: 24x24 images, small batches.
+vc3d::tools::nerf::NerfRecipe small_recipe(const std::string& name) {
+  auto config = vc3d::tools::Config::from_file(fs::path(VC3D_SOURCE_DIR) / "configs" / name);
+  config.set("data.image_size=[24, 24]");
+  config.set("training.batch_size=64");
+  if (name == "nerf_lego.yaml") {
+    config.set("sampler.n_pts_per_ray=16");
+  } else {
+    config.set("implicit_function.log2_table_size=10");
+    config.set("implicit_function.max_resolution=32");
+    config.set("implicit_function.aabb=[-1, -1, -1, 1, 1, 1]");
+    config.set("occupancy.resolution=16");
+  }
+  return vc3d::tools::nerf::read_recipe(config);
+}
+
+std::unique_ptr<rn::NerfTrainer> make_trainer(const vc3d::tools::nerf::NerfRecipe& r,
+                                              const rn::BlenderSplit& train) {
+  torch::manual_seed(r.seed);
+  auto [o, d] = rn::split_rays(train);
+  return std::make_unique<rn::NerfTrainer>(rn::make_field(r.field), r.sampler, r.occupancy, r.train,
+                                           train.images.reshape({-1, 3}), o, d,
+                                           vc3d::tools::nerf::background_tensor(r));
+}
+
+torch::Tensor flat_parameters(rn::RadianceField& f) {
+  std::vector<torch::Tensor> p;
+  for (const auto& t : f.parameters()) p.push_back(t.detach().flatten());
+  return torch::cat(p);
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_SUITE(training)
+
+BOOST_AUTO_TEST_CASE(two_steps_of_both_recipes_learn) {
+  Fixture fx;
+  for (const std::string name : {"nerf_lego.yaml", "nerf_lego_fast.yaml"}) {
+    BOOST_TEST_CONTEXT(name) {
+      const auto r = small_recipe(name);
+      rn::BlenderOptions o = r.data;
+      const auto train = rn::load_blender_split(fx.dir.path, "train", o);
+      auto trainer = make_trainer(r, train);
+      const auto before = flat_parameters(trainer->field()).clone();
+      const auto s0 = trainer->step();
+      const auto s1 = trainer->step();
+      BOOST_TEST(std::isfinite(s0.loss));
+      BOOST_TEST(std::isfinite(s1.loss));
+      BOOST_TEST(s1.n_samples > 0);
+      BOOST_TEST(trainer->steps_done() == 2);
+      BOOST_TEST(!torch::equal(before, flat_parameters(trainer->field())));
+      // Rendering a test view works and gives an image in [0, 1].
+      const auto test = rn::load_blender_split(fx.dir.path, "test", o);
+      auto [to, td] = rn::split_rays(test);
+      const auto img = rn::render_rays_chunked(trainer->field(), to, td, r.sampler, trainer->grid(),
+                                               vc3d::tools::nerf::background_tensor(r), 256);
+      BOOST_TEST(img.rgb.size(0) == 2 * 24 * 24);
+      BOOST_TEST(img.rgb.min().item<float>() >= 0.0f);
+      BOOST_TEST(img.rgb.max().item<float>() <= 1.0f);
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(fast_field_fits_the_fixture) {
+  // 150 steps on the fixture must beat the trivial predictor (the background) clearly.
+  Fixture fx;
+  const auto r = small_recipe("nerf_lego_fast.yaml");
+  const auto train = rn::load_blender_split(fx.dir.path, "train", r.data);
+  auto trainer = make_trainer(r, train);
+  double loss = 0;
+  for (int i = 0; i < 150; ++i) loss = trainer->step().loss;
+  const double trivial = train.images.pow(2).mean().item<double>();  // black background
+  BOOST_TEST(loss < 0.3 * trivial, "loss " << loss << " vs background-only " << trivial);
+}
+
+BOOST_AUTO_TEST_CASE(resume_gives_the_uninterrupted_result) {
+  Fixture fx;
+  torch::set_num_threads(1);  // atomic float adds in other orders would differ in the last bits
+  omp_set_num_threads(1);
+  for (const std::string name : {"nerf_lego_fast.yaml", "nerf_lego.yaml"}) {
+    BOOST_TEST_CONTEXT(name) {
+      const auto r = small_recipe(name);
+      const auto train = rn::load_blender_split(fx.dir.path, "train", r.data);
+      auto straight = make_trainer(r, train);
+      for (int i = 0; i < 20; ++i) straight->step();
+      auto first = make_trainer(r, train);
+      for (int i = 0; i < 10; ++i) first->step();
+      const fs::path ckpt = fx.dir.path / ("resume_" + name + ".pt");
+      first->save_checkpoint(ckpt);
+      torch::manual_seed(999);  // a different initialisation, overwritten by the checkpoint
+      auto [o, d] = rn::split_rays(train);
+      rn::NerfTrainer resumed(rn::make_field(r.field), r.sampler, r.occupancy, r.train,
+                              train.images.reshape({-1, 3}), o, d,
+                              vc3d::tools::nerf::background_tensor(r));
+      resumed.load_checkpoint(ckpt);
+      BOOST_TEST(resumed.steps_done() == 10);
+      for (int i = 0; i < 10; ++i) resumed.step();
+      BOOST_TEST(torch::equal(flat_parameters(straight->field()), flat_parameters(resumed.field())));
+      if (straight->grid()) BOOST_TEST(torch::equal(straight->grid()->occupied(), resumed.grid()->occupied()));
+    }
+  }
+  torch::set_num_threads(2);
+  omp_set_num_threads(2);
+}
+
+BOOST_AUTO_TEST_CASE(corrupt_or_mismatched_checkpoints_are_clear_errors) {
+  Fixture fx;
+  const auto r = small_recipe("nerf_lego_fast.yaml");
+  const auto train = rn::load_blender_split(fx.dir.path, "train", r.data);
+  auto trainer = make_trainer(r, train);
+  trainer->step();
+  const fs::path good = fx.dir.path / "good.pt", weights = fx.dir.path / "weights.pt";
+  trainer->save_checkpoint(good);
+  trainer->save_weights(weights);
+  auto field = rn::make_field(r.field);
+  rn::OccupancyGrid grid(*r.occupancy);
+  BOOST_TEST(rn::load_field_checkpoint(weights, *field, &grid) == 1);
+  BOOST_TEST(torch::equal(flat_parameters(*field), flat_parameters(trainer->field())));
+  // Truncated file, garbage file, missing file.
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    std::ofstream(fx.dir.path / "truncated.pt", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+    std::ofstream(fx.dir.path / "garbage.pt", std::ios::binary) << "not a checkpoint at all";
+  }
+  for (const char* bad : {"truncated.pt", "garbage.pt", "missing.pt"}) {
+    BOOST_TEST_CONTEXT(bad) {
+      BOOST_CHECK_THROW(trainer->load_checkpoint(fx.dir.path / bad), std::runtime_error);
+      BOOST_CHECK_THROW(rn::load_field_checkpoint(fx.dir.path / bad, *field, &grid), std::runtime_error);
+    }
+  }
+  // Another architecture: the error names both.
+  auto other = r.field;
+  other.grid.hidden_width = 16;
+  auto wrong = rn::make_field(other);
+  BOOST_CHECK_EXCEPTION(rn::load_field_checkpoint(good, *wrong, nullptr), std::runtime_error,
+                        [](const std::runtime_error& e) { return std::string(e.what()).find("config asks for") != std::string::npos; });
+}
+
+BOOST_AUTO_TEST_CASE(tool_exits_2_on_bad_input) {
+  TempDir dir("vc3d_nerf_tool");
+  const std::string tool = std::string(VC3D_BIN_DIR) + "/vc3d-nerf";
+  const std::string config = std::string(VC3D_SOURCE_DIR) + "/configs/nerf_lego_fast.yaml";
+  auto run = [&](const std::string& args) {
+    const int status = std::system((tool + " " + args + " 2>/dev/null").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  const std::string out = (dir.path / "out").string();
+  BOOST_TEST(run("train --config " + config + " --data " + (dir.path / "nodata").string() + " --output-dir " + out) == 2);
+  BOOST_TEST(run("train --config " + config + " --data " + dir.path.string() + " --output-dir " + out + " --set training.bogus=1") == 2);
+  std::ofstream(dir.path / "bad.pt") << "garbage";
+  BOOST_TEST(run("render --config " + config + " --checkpoint " + (dir.path / "bad.pt").string() + " --output-dir " + out) == 2);
+  BOOST_TEST(!fs::exists(dir.path / "out" / "render_nerf.gif"));
+  BOOST_TEST(run("render --help") == 0);
+}
+
+BOOST_AUTO_TEST_SUITE_END()
