@@ -80,6 +80,19 @@ BOOST_AUTO_TEST_CASE(small_render_writes_every_picture) {
   BOOST_TEST(vr::read_image(out / "grid_vis.png").sizes() == torch::IntArrayRef({20, 24, 3}));
 }
 
+BOOST_AUTO_TEST_CASE(box_fit_runs_and_reports_parameters) {
+  const std::string train = std::string(VC3D_SOURCE_DIR) + "/configs/train_box.yaml";
+  const auto bad = fresh_dir("train_bad");
+  BOOST_TEST(run("--config " + train + " --output-dir " + bad.string() +
+                 " --set data.cameras.cam1.image=render/no_such.png") == 2);
+  BOOST_TEST(empty_or_missing(bad));
+  const auto out = fresh_dir("train");
+  BOOST_TEST(run("--config " + train + " --output-dir " + out.string() +
+                 " --set training.num_epochs=2 --set training.batch_size=512 --set output.n_views=1 --threads 1") == 0);
+  BOOST_TEST(fs::is_regular_file(out / "scene.json"));
+  BOOST_TEST(fs::is_regular_file(out / "render_cube.gif"));
+}
+
 BOOST_AUTO_TEST_CASE(pictures_match_the_ta_images) {
   const fs::path ta = fs::path(VC3D_SHARED_DATA_DIR) / "reference/3dvc_hw2/ta_images";
   if (!fs::exists(ta / "grid_vis.png")) {
