@@ -16,7 +16,7 @@ enum class NeighborMethod {
 
 /// Auto picks brute force while N * M <= this many pairs per batch item (measured crossover,
 /// bench/points).
-constexpr long long kAutoBruteForcePairs = 1LL << 18;
+constexpr long long kAutoBruteForcePairs = 1LL << 16;
 
 /// Options of the nearest-neighbour search and of every distance built on it.
 struct NeighborOptions {
