@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   int degree = 1, resolution = 128;
   app.add_option("--input", input, "Point cloud PLY (default: the shipped bunny)");
   app.add_option("--degree", degree, "MLS polynomial degree: 0, 1 or 2")->check(CLI::Range(0, 2));
-  app.add_option("--resolution", resolution, "Voxels along the grid's longest side")->check(CLI::Range(2, 1024));
+  app.add_option("--resolution", resolution, "Voxels along the grid's longest side")->check(CLI::Range(2, 512));
   app.add_option("--method", method, "mls | cgal-poisson | pcl-poisson | pcl-greedy | pcl-mls-greedy");
   app.add_option("--mesher", mesher, "marching-cubes | cgal (MLS only)");
   app.add_option("--reference", reference, "Reference mesh PLY for the quality metrics");

@@ -79,6 +79,11 @@ int main(int argc, char** argv) {
       sweep("mls-d1-r3s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 3; });
       sweep("mls-d1-r8s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 8; });
       sweep("mls-d2-r8s", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.mls.radius_spacing_factor = 8; });
+      sweep("mls-d2-r8s-ridge1e-6", [](g::ReconstructOptions& o) {
+        o.mls.degree = 2;
+        o.mls.radius_spacing_factor = 8;
+        o.mls.regularisation = 1e-6;
+      });
       sweep("mls-d1-knn20", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 20; });
       sweep("mls-d1-knn60", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 60; });
       sweep("mls-d1-gauss", [](g::ReconstructOptions& o) { o.mls.weight = g::MlsWeight::gaussian; });
@@ -224,8 +229,19 @@ int main(int argc, char** argv) {
              "misfit to a curved surface, which pulls the zero set towards the centre of curvature. Both errors grow "
              "like curvature x h^2 and, as the signs above show"
           << ((s0 > 0) != (s1 > 0) ? " (opposite here)" : "") << ", they act in different directions; "
-          << "the sweep rows (mls-d1-r3s, mls-d1-r8s) show f1's error falling with a smaller support. "
-          << (c1 < c0 ? "Here f1's plane fit wins.\n\n" : "On this scan, at this support, f0's averaging error is the smaller one; f1 needs a smaller support (see mls-d1-r3s) to beat it.\n\n");
+          << "the sweep rows show how f1's error depends on the support";
+      const Row *r3 = find("mls-d1-r3s"), *r8 = find("mls-d1-r8s");
+      if (r3 && r8)
+        ans << " (Chamfer " << fmt(r3->out.quality->chamfer) << " at h = " << fmt(r3->out.reconstruction.mls_stats.radius)
+            << ", " << fmt(r8->out.quality->chamfer) << " at h = " << fmt(r8->out.reconstruction.mls_stats.radius) << ")";
+      ans << ". ";
+      if (c1 < c0)
+        ans << "Here f1's plane fit wins.\n\n";
+      else if (r3 && r3->out.quality->chamfer < c0)
+        ans << "On this scan, at the default support, f0's error is the smaller one; with the smaller support of "
+               "mls-d1-r3s f1 beats f0.\n\n";
+      else
+        ans << "On this scan f0's error is the smaller one at every support tried.\n\n";
     }
     if (d1 && d2) {
       const double c1 = d1->out.quality->chamfer, c2 = d2->out.quality->chamfer;
@@ -244,11 +260,23 @@ int main(int argc, char** argv) {
           << " for f1), its system is ill-conditioned where the neighbours are nearly coplanar (a ridge keeps it finite), "
              "and a quadratic extrapolates badly where the data are one-sided: at the band's edge, across the scan's "
              "holes and at thin parts";
-      if (d2wide)
-        ans << " (with a wide support, mls-d2-r8s: Chamfer " << fmt(d2wide->out.quality->chamfer) << ", F-score "
-            << fmt(d2wide->out.quality->fscore, "%.3f") << ", " << d2wide->out.reconstruction.mesh.faces.rows()
-            << " triangles: spurious sheets appear)";
-      ans << ".\n\n";
+      ans << ".";
+      const Row* noridge = find("mls-d2-r8s-ridge1e-6");
+      auto describe = [&](const Row* r) {
+        const bool broken = r->out.quality->chamfer > 2 * c2 ||
+                            r->out.reconstruction.mesh.faces.rows() > 1.5 * d2->out.reconstruction.mesh.faces.rows();
+        ans << r->setting.name << ": Chamfer " << fmt(r->out.quality->chamfer) << ", F-score "
+            << fmt(r->out.quality->fscore, "%.3f") << ", " << r->out.reconstruction.mesh.faces.rows() << " triangles"
+            << (broken ? " (spurious sheets: the fit breaks down)" : " (stable)");
+      };
+      if (d2wide && noridge) {
+        ans << " With a wide support and the default ridge (1e-3), ";
+        describe(d2wide);
+        ans << "; with the same support and a ridge of 1e-6, ";
+        describe(noridge);
+        ans << ".";
+      }
+      ans << "\n\n";
     }
     if (d1 && cp) {
       ans << "## Against CGAL's Poisson\n\n"
