@@ -38,6 +38,21 @@ double best_time(int repeats, F&& f) {
   return best;
 }
 
+// The box with a true (sampling-independent) density, VolSDF's sigma = Psi_beta(-s) / beta
+// (Yariv et al. 2021), where Psi_beta(-s) is exactly the course's opacity a(s) at alpha = 1. Unlike
+// the course's per-sample opacity, its renders converge as the samples per ray grow.
+struct VolSdfBox : vr::Field {
+  std::shared_ptr<vr::BoxSdf> box = std::make_shared<vr::BoxSdf>(std::array<double, 3>{0, 0, 0},
+                                                                 std::array<double, 3>{1.75, 1.75, 1.75});
+  double beta = 0.05;
+  vr::FieldOutput forward(const vr::RayBundle& rays) override {
+    const auto s = box->forward(rays.sample_points);
+    const auto a = torch::where(s > 0, 0.5 * torch::exp(-s.clamp_min(0) / beta),
+                                1 - 0.5 * torch::exp(s.clamp_max(0) / beta));
+    return {a / beta, rays.sample_points.abs().clamp(0.02, 0.98)};
+  }
+};
+
 double psnr(const torch::Tensor& a, const torch::Tensor& b) {
   const double mse = (a - b).pow(2).mean().item<double>();
   return mse > 0 ? 10.0 * std::log10(1.0 / mse) : 999.0;
@@ -53,6 +68,8 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "timed runs per setting (best is reported)")->check(CLI::Range(1, 20));
   app.add_option("--reference-samples", reference_samples, "samples per ray of the reference render")
       ->check(CLI::Range(128, 8192));
+  bool no_speed = false;
+  app.add_flag("--no-speed", no_speed, "skip the speed sweep (speed against error only)");
   CLI11_PARSE(app, argc, argv);
   const int n_threads = vc3d::tools::configure_threads(threads);
   torch::NoGradGuard no_grad;
@@ -77,6 +94,7 @@ int main(int argc, char** argv) {
   // Speed: samples per ray x chunk size.
   bool first = true;
   for (int S : {64, 128}) {
+    if (no_speed) break;
     const vr::StratifiedSampler sampler(S, 0.0, 5.0);
     for (std::int64_t chunk : {1024, 4096, 16384, 32768, 65536}) {
       vr::RenderOptions options;
@@ -117,27 +135,33 @@ int main(int argc, char** argv) {
          << "},\n";
   }
 
-  // Speed against error: PSNR of the colour against a reference_samples render.
+  // Speed against error: PSNR of the colour against a reference_samples render, for the course's
+  // per-sample opacity (box.yaml) and for a true density (VolSDF) of the same box.
   // Chunks of 4096 rays keep the 1024-sample reference under ~0.5 GB.
   vr::RenderOptions small_chunks;
   small_chunks.chunk_size = 4096;
-  const auto t_ref0 = Clock::now();
-  const auto reference =
-      vr::render(*box, vr::StratifiedSampler(reference_samples, 0.0, 5.0), camera, small_chunks);
-  const double t_ref = seconds_since(t_ref0);
-  json << "  \"reference\": {\"samples_per_ray\": " << reference_samples << ", \"seconds\": " << t_ref
-       << "},\n  \"speed_vs_error\": [";
+  VolSdfBox volsdf;
+  const std::pair<const char*, vr::Field*> fields[] = {{"course_sdf_volume", box.get()},
+                                                       {"volsdf_density", &volsdf}};
+  json << "  \"speed_vs_error\": [";
   first = true;
-  for (int S : {16, 32, 64, 128, 256, 512}) {
-    const vr::StratifiedSampler sampler(S, 0.0, 5.0);
-    vr::RenderOutput out;
-    const double t = best_time(1, [&] { out = vr::render(*box, sampler, camera, small_chunks); });
-    json << (first ? "\n" : ",\n") << "    {\"samples_per_ray\": " << S << ", \"seconds\": " << t
-         << ", \"speedup_vs_reference\": " << t_ref / t
-         << ", \"psnr_color_dB\": " << psnr(out.color, reference.color)
-         << ", \"mean_abs_depth_error\": " << (out.depth - reference.depth).abs().mean().item<double>()
-         << "}";
-    first = false;
+  for (const auto& [name, field] : fields) {
+    const auto t_ref0 = Clock::now();
+    const auto reference =
+        vr::render(*field, vr::StratifiedSampler(reference_samples, 0.0, 5.0), camera, small_chunks);
+    const double t_ref = seconds_since(t_ref0);
+    for (int S : {16, 32, 64, 128, 256, 512}) {
+      const vr::StratifiedSampler sampler(S, 0.0, 5.0);
+      vr::RenderOutput out;
+      const double t = best_time(1, [&] { out = vr::render(*field, sampler, camera, small_chunks); });
+      json << (first ? "\n" : ",\n") << "    {\"field\": \"" << name << "\", \"samples_per_ray\": " << S
+           << ", \"seconds\": " << t << ", \"reference_samples\": " << reference_samples
+           << ", \"reference_seconds\": " << t_ref << ", \"speedup_vs_reference\": " << t_ref / t
+           << ", \"psnr_color_dB\": " << psnr(out.color, reference.color)
+           << ", \"mean_abs_depth_error\": " << (out.depth - reference.depth).abs().mean().item<double>()
+           << "}";
+      first = false;
+    }
   }
   json << "\n  ]\n}\n";
   std::cout << json.str();
