@@ -188,6 +188,10 @@ void save_field_weights(const std::filesystem::path& path, RadianceField& field,
   write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
 }
 
+void NerfTrainer::load_weights(const std::filesystem::path& path) {
+  load_field_checkpoint(path, *field_, grid_ ? &*grid_ : nullptr);
+}
+
 void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, *field_, grid_ ? &*grid_ : nullptr);

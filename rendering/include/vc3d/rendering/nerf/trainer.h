@@ -77,6 +77,10 @@ class NerfTrainer {
   /// Writes only what rendering needs (field, grid, step) to `path` atomically: the shipped
   /// weights. load_field_checkpoint() reads it; load_checkpoint() does not (no optimiser).
   void save_weights(const std::filesystem::path& path) const;
+  /// Loads field and occupancy grid from a weights file or checkpoint; the optimiser and step
+  /// count stay as they are (e.g. to measure speed on a trained scene). Throws like
+  /// load_field_checkpoint().
+  void load_weights(const std::filesystem::path& path);
   /// Restores a state written by save_checkpoint() with the same field architecture.
   /// Throws std::runtime_error naming the path when it is missing, corrupt or does not match.
   void load_checkpoint(const std::filesystem::path& path);

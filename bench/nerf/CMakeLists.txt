@@ -1,0 +1,5 @@
+find_package(nlohmann_json 3.2 REQUIRED)
+add_executable(bench_nerf bench_nerf.cpp)
+target_link_libraries(bench_nerf PRIVATE vc3d_nerf_recipe nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_nerf PRIVATE VC3D_SOURCE_DIR_BENCH="${PROJECT_SOURCE_DIR}")
+vc3d_set_warnings(bench_nerf)

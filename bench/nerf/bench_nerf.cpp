@@ -1,0 +1,166 @@
+// bench_nerf: training and rendering speed of the two NeRF recipes on the lego data, samples per
+// ray with and without the occupancy grid, and PSNR against training wall time from the
+// time-stamped checkpoints of a `vc3d-nerf train` run. Prints JSON on stdout.
+//
+//   bench_nerf --data ../shared/data/lego_400 [--run OUT_OF_TRAIN_FAST] [--eval-views 200]
+#include <chrono>
+#include <cmath>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "nerf_recipe.h"
+#include "tool_main.h"
+#include "vc3d/rendering/rays.h"
+
+namespace fs = std::filesystem;
+namespace rn = vc3d::rendering::nerf;
+namespace vr = vc3d::rendering;
+using vc3d::tools::nerf::NerfRecipe;
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+NerfRecipe recipe_of(const std::string& name) {
+  auto config = vc3d::tools::Config::from_file(fs::path(VC3D_SOURCE_DIR_BENCH) / "configs" / name);
+  return vc3d::tools::nerf::read_recipe(config);
+}
+
+struct Render {
+  double seconds = 0, psnr = 0;
+  std::int64_t rays = 0, samples = 0;
+};
+
+Render render_views(rn::RadianceField& field, const NerfRecipe& r, const rn::NerfSamplerOptions& s,
+                    const rn::OccupancyGrid* grid, const rn::BlenderSplit& test, int n_views) {
+  Render out;
+  field.eval();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int v = 0; v < n_views; ++v) {
+    const auto rays = vr::get_rays_for_image(test.cameras[v]);
+    const auto res = rn::render_rays_chunked(field, rays.origins, rays.directions, s, grid,
+                                             vc3d::tools::nerf::background_tensor(r), r.render_chunk);
+    out.psnr += rn::psnr(res.rgb.view({test.height, test.width, 3}), test.images[v]) / n_views;
+    out.rays += rays.origins.size(0);
+    out.samples += res.n_samples + res.n_density_samples;
+  }
+  out.seconds = seconds_since(t0);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_nerf: NeRF training/rendering speed and PSNR against wall time (JSON)"};
+  fs::path data, run_dir;
+  int threads = 0, eval_views = 200, train_steps = 10, speed_views = 2;
+  app.add_option("--data", data, "Blender-format lego folder")->required();
+  app.add_option("--run", run_dir, "Output folder of a `vc3d-nerf train` run of nerf_lego_fast");
+  app.add_option("--eval-views", eval_views, "Test views for PSNR against time (200: all)");
+  app.add_option("--train-steps", train_steps, "Timed training steps per field");
+  app.add_option("--speed-views", speed_views, "Test views rendered for render speed");
+  app.add_option("--threads", threads, "Threads (0: all cores)");
+  return vc3d::tools::tool_main(app, argc, argv, [&] {
+    const int n_threads = vc3d::tools::configure_threads(threads);
+    nlohmann::json out = {{"threads", n_threads}, {"image_size", {128, 128}}};
+    const NerfRecipe fast = recipe_of("nerf_lego_fast.yaml"), mlp = recipe_of("nerf_lego.yaml");
+    const auto train = rn::load_blender_split(data, "train", fast.data);
+    rn::BlenderOptions test_opts = fast.data;
+    test_opts.max_views = std::max(eval_views, speed_views);
+    const auto test = rn::load_blender_split(data, "test", test_opts);
+    auto [o, d] = rn::split_rays(train);
+    const auto pixels = train.images.reshape({-1, 3});
+    // Training speed of both fields, each started from its shipped weights (so that the fast
+    // field's occupancy grid is the trained scene's, as in the second half of training).
+    nlohmann::json training;
+    for (const auto* r : {&fast, &mlp}) {
+      const std::string key = r == &fast ? "fast" : "mlp";
+      torch::manual_seed(1);
+      rn::NerfTrainer trainer(rn::make_field(r->field), r->sampler, r->occupancy, r->train, pixels, o,
+                              d, vc3d::tools::nerf::background_tensor(*r));
+      const fs::path weights = vc3d::tools::data_path(r->shipped_weights);
+      const bool trained = fs::exists(weights);
+      if (trained) trainer.load_weights(weights);
+      trainer.step();  // warm-up (and the first grid update)
+      double secs = 0;
+      std::int64_t rays = 0, samples = 0;
+      for (int i = 0; i < train_steps; ++i) {
+        const auto st = trainer.step();
+        secs += st.seconds;
+        rays += st.n_rays;
+        samples += st.n_samples;
+      }
+      training[key] = {{"field", trainer.field().describe()},
+                       {"sampler", r->sampler.type},
+                       {"from_shipped_weights", trained},
+                       {"steps", train_steps},
+                       {"rays_per_second", rays / secs},
+                       {"samples_per_second", samples / secs},
+                       {"samples_per_ray", double(samples) / rays}};
+    }
+    training["fast_over_mlp_rays_per_second"] =
+        training["fast"]["rays_per_second"].get<double>() / training["mlp"]["rays_per_second"].get<double>();
+    out["training"] = training;
+    // Rendering speed of the shipped fast field with its grid, with an empty grid (everything
+    // occupied: early termination only), and with neither; and of the MLP field.
+    nlohmann::json rendering;
+    {
+      auto field = rn::make_field(fast.field);
+      rn::OccupancyGrid grid(*fast.occupancy);
+      rn::load_field_checkpoint(vc3d::tools::data_path(fast.shipped_weights), *field, &grid);
+      rn::OccupancyGrid everything(*fast.occupancy);
+      auto no_stop = fast.sampler;
+      no_stop.early_stop_eps = 0;
+      const auto a = render_views(*field, fast, fast.sampler, &grid, test, speed_views);
+      const auto b = render_views(*field, fast, fast.sampler, &everything, test, speed_views);
+      const auto c = render_views(*field, fast, no_stop, &everything, test, speed_views);
+      auto entry = [](const Render& x) {
+        return nlohmann::json{{"rays_per_second", x.rays / x.seconds},
+                              {"samples_per_ray", double(x.samples) / x.rays},
+                              {"psnr", x.psnr}};
+      };
+      rendering["fast_with_grid"] = entry(a);
+      rendering["fast_without_grid"] = entry(b);
+      rendering["fast_without_grid_or_early_stop"] = entry(c);
+      rendering["grid_speedup"] = (a.rays / a.seconds) / (c.rays / c.seconds);
+      auto mfield = rn::make_field(mlp.field);
+      const fs::path mweights = vc3d::tools::data_path(mlp.shipped_weights);
+      if (fs::exists(mweights)) {
+        rn::load_field_checkpoint(mweights, *mfield, nullptr);
+        const auto m = render_views(*mfield, mlp, mlp.sampler, nullptr, test, 1);
+        rendering["mlp"] = entry(m);
+        rendering["fast_over_mlp_rays_per_second"] = (a.rays / a.seconds) / (m.rays / m.seconds);
+      }
+    }
+    out["rendering"] = rendering;
+    // PSNR against training wall time, from a fast training run's checkpoints.
+    if (!run_dir.empty()) {
+      nlohmann::json curve = nlohmann::json::array();
+      for (const std::string name : {"checkpoint_1min", "checkpoint_2min", "checkpoint_5min",
+                                     "checkpoint_10min", "checkpoint_15min", "checkpoint"}) {
+        const fs::path p = run_dir / (name + ".pt");
+        if (!fs::exists(p)) continue;
+        auto field = rn::make_field(fast.field);
+        rn::OccupancyGrid grid(*fast.occupancy);
+        const auto steps = rn::load_field_checkpoint(p, *field, &grid);
+        torch::serialize::InputArchive ar;
+        ar.load_from(p.string());
+        torch::Tensor elapsed;
+        ar.read("elapsed_seconds", elapsed);
+        const int views = std::min<int>(eval_views, test.images.size(0));
+        const auto res = render_views(*field, fast, fast.sampler, &grid, test, views);
+        curve.push_back({{"checkpoint", name},
+                         {"train_seconds", elapsed.item<double>()},
+                         {"steps", steps},
+                         {"test_views", views},
+                         {"test_psnr", res.psnr}});
+      }
+      out["psnr_against_time"] = curve;
+    }
+    std::cout << out.dump(2) << std::endl;
+    return 0;
+  });
+}

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# NeRF: renders the shipped lego NeRF (data/nerf/lego_fast.pt, the fast grid field) as the
+# course's 20-view orbit GIF, no dataset needed. Quick form (VC3D_DEMO_QUICK=1): 5 frames.
+set -euo pipefail
+out="$VC3D_OUT/nerf"
+mkdir -p "$out"
+views=20
+if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then views=5; fi
+"$VC3D_BIN/vc3d-nerf" render --config configs/nerf_lego_fast.yaml --views "$views" --output-dir "$out"
+echo "nerf: wrote $out/render_nerf.gif ($views frames)" >&2
