@@ -270,9 +270,11 @@ PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesy
     if (r.epoch % o.checkpoint_every == 0 || r.epoch == o.train.epochs)
       write_atomically(out / "checkpoint.pt", [&](const std::filesystem::path& tmp) { torch::save(model, tmp.string()); });
     std::cerr << "vc3d-points: " << o.variant << "/" << o.train.loss << " epoch " << r.epoch << "/" << o.train.epochs
-              << " train " << fmt(r.train_loss) << " eval " << fmt(r.eval.own_loss) << " CD " << fmt(r.eval.chamfer)
-              << " HD " << fmt(r.eval.hausdorff) << " F " << fmt(r.eval.fscore, 3) << " (" << fmt(r.seconds, 3)
-              << " s)\n";
+              << " train " << fmt(r.train_loss);
+    if (r.evaluated)
+      std::cerr << " eval " << fmt(r.eval.own_loss) << " CD " << fmt(r.eval.chamfer) << " HD " << fmt(r.eval.hausdorff)
+                << " F " << fmt(r.eval.fscore, 3);
+    std::cerr << " (" << fmt(r.seconds, 3) << " s)\n";
   };
   PointsRunResult result;
   result.history = train_image_to_points(model, train, eval_clean.images, eval_target.points, eval_clean.points,
