@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Problem 1 (rendering): the box's grid_vis, ray_vis, point_vis, depth_vis and 20-view orbit GIF,
 # the sphere, and the course's box fit (train_box.yaml) with the fitted parameters in scene.json.
-# VC3D_DEMO_QUICK=1: a 128x128 8-view box orbit with 32 samples per ray and a 30-epoch fit.
+# VC3D_DEMO_QUICK=1: a 128x128 8-view box orbit with 32 samples per ray and a 30-epoch fit
+# (2048 rays per step, lr 0.01; it reaches the same box as the full recipe).
 set -euo pipefail
 out="$VC3D_OUT/render"
 mkdir -p "$out"
@@ -10,7 +11,7 @@ if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then
   "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --output-dir "$out/box" \
     --set 'data.image_size=[128,128]' --set output.n_views=8 --set sampler.n_pts_per_ray=32
   "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --output-dir "$out/train_box" \
-    --set training.num_epochs=30 --set training.lr=0.01 --set output.n_views=4
+    --set training.num_epochs=30 --set training.batch_size=2048 --set training.lr=0.01 --set output.n_views=4
 else
   "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --output-dir "$out/box"
   "$VC3D_BIN/vc3d-render" --config "$root/configs/sphere.yaml" --output-dir "$out/sphere"
