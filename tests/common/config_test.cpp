@@ -41,6 +41,8 @@ BOOST_AUTO_TEST_CASE(overrides_replace_and_add_values) {
 BOOST_AUTO_TEST_CASE(defaults_are_recorded_in_the_resolved_config) {
   Config c = Config::from_string("a: 1\n");
   BOOST_TEST(c.get<int>("x.y", 7) == 7);
+  BOOST_CHECK_NO_THROW(c.get<int>("a"));
+  BOOST_CHECK_NO_THROW(c.check_all_used());  // a default that was read is a known key
   const Config resolved = Config::from_string(c.to_yaml());
   BOOST_TEST(resolved.get<int>("x.y") == 7);
   BOOST_TEST(resolved.get<int>("a") == 1);

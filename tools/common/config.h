@@ -48,6 +48,7 @@ class Config {
     const YAML::Node node = find(key);
     if (!node) {
       insert(key, YAML::Node(fallback));
+      used_.insert(key);
       return fallback;
     }
     return convert<T>(node, key);

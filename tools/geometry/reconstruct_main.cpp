@@ -29,10 +29,10 @@ int main(int argc, char** argv) {
     options.resolution = resolution;
     vc3d::tools::surface::read_reconstruct_options(config, options);
     g::MeshQualityOptions quality;
-    quality.samples = vc3d::tools::surface::read<int>(config, "metrics.samples", quality.samples);
-    quality.seed = vc3d::tools::surface::read<std::uint32_t>(config, "metrics.seed", quality.seed);
-    quality.fscore_fraction = vc3d::tools::surface::read<double>(config, "metrics.fscore_fraction", quality.fscore_fraction);
-    const int image_size = vc3d::tools::surface::read<int>(config, "images.size", 512);
+    quality.samples = config.get<int>("metrics.samples", quality.samples);
+    quality.seed = config.get<std::uint32_t>("metrics.seed", quality.seed);
+    quality.fscore_fraction = config.get<double>("metrics.fscore_fraction", quality.fscore_fraction);
+    const int image_size = config.get<int>("images.size", 512);
     if (image_size < 64 || image_size > 4096)
       throw vc3d::tools::UsageError("images.size = " + std::to_string(image_size) + "; expected [64, 4096]");
     config.check_all_used();

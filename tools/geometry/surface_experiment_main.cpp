@@ -51,11 +51,11 @@ int main(int argc, char** argv) {
     auto config = vc3d::tools::load_config(opts, "{}");
     g::ReconstructOptions base;
     vc3d::tools::surface::read_reconstruct_options(config, base);
-    base.resolution = vc3d::tools::surface::read<int>(config, "resolution", quick ? 96 : 128);
+    base.resolution = config.get<int>("resolution", quick ? 96 : 128);
     g::MeshQualityOptions quality;
-    quality.samples = vc3d::tools::surface::read<int>(config, "metrics.samples", quick ? 30000 : 100000);
-    quality.seed = vc3d::tools::surface::read<std::uint32_t>(config, "metrics.seed", quality.seed);
-    const int image_size = vc3d::tools::surface::read<int>(config, "images.size", 400);
+    quality.samples = config.get<int>("metrics.samples", quick ? 30000 : 100000);
+    quality.seed = config.get<std::uint32_t>("metrics.seed", quality.seed);
+    const int image_size = config.get<int>("images.size", 400);
     config.check_all_used();
     vc3d::tools::write_resolved_config(opts, config);
 

@@ -112,38 +112,38 @@ namespace vc3d::tools::surface {
 
 void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   namespace g = geometry;
-  const std::string weight = vc3d::tools::surface::read<std::string>(config, "mls.weight", "wendland");
+  const std::string weight = config.get<std::string>("mls.weight", "wendland");
   if (weight == "wendland") o.mls.weight = g::MlsWeight::wendland;
   else if (weight == "gaussian") o.mls.weight = g::MlsWeight::gaussian;
   else throw std::invalid_argument("mls.weight = '" + weight + "'; expected wendland or gaussian");
-  const std::string nb = vc3d::tools::surface::read<std::string>(config, "mls.neighbours", "radius");
+  const std::string nb = config.get<std::string>("mls.neighbours", "radius");
   if (nb == "radius") o.mls.neighbours = g::MlsNeighbours::radius;
   else if (nb == "knn") o.mls.neighbours = g::MlsNeighbours::knn;
   else throw std::invalid_argument("mls.neighbours = '" + nb + "'; expected radius or knn");
-  o.mls.radius = vc3d::tools::surface::read<double>(config, "mls.radius", o.mls.radius);
-  o.mls.radius_spacing_factor = vc3d::tools::surface::read<double>(config, "mls.radius_spacing_factor", o.mls.radius_spacing_factor);
-  o.mls.k = vc3d::tools::surface::read<int>(config, "mls.k", o.mls.k);
-  o.mls.min_neighbours = vc3d::tools::surface::read<int>(config, "mls.min_neighbours", o.mls.min_neighbours);
-  o.mls.regularisation = vc3d::tools::surface::read<double>(config, "mls.regularisation", o.mls.regularisation);
-  o.mls.outside_value = vc3d::tools::surface::read<double>(config, "mls.outside_value", o.mls.outside_value);
-  o.mls.narrow_band = vc3d::tools::surface::read<bool>(config, "mls.narrow_band", o.mls.narrow_band);
-  o.mls.band_voxels = vc3d::tools::surface::read<double>(config, "mls.band_voxels", o.mls.band_voxels);
-  o.mls.block_size = vc3d::tools::surface::read<int>(config, "mls.block_size", o.mls.block_size);
-  o.constraints.initial_epsilon = vc3d::tools::surface::read<double>(config, "constraints.initial_epsilon", o.constraints.initial_epsilon);
-  o.constraints.max_halvings = vc3d::tools::surface::read<int>(config, "constraints.max_halvings", o.constraints.max_halvings);
-  o.margin_fraction = vc3d::tools::surface::read<double>(config, "grid.margin_fraction", o.margin_fraction);
-  o.trim_factor = vc3d::tools::surface::read<double>(config, "trim_factor", o.trim_factor);
-  o.marching_cubes.iso_value = vc3d::tools::surface::read<double>(config, "marching_cubes.iso_value", o.marching_cubes.iso_value);
-  o.cgal_mesher.angle_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
-  o.cgal_mesher.radius_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.radius_bound", o.cgal_mesher.radius_bound);
-  o.cgal_mesher.distance_bound = vc3d::tools::surface::read<double>(config, "cgal_mesher.distance_bound", o.cgal_mesher.distance_bound);
+  o.mls.radius = config.get<double>("mls.radius", o.mls.radius);
+  o.mls.radius_spacing_factor = config.get<double>("mls.radius_spacing_factor", o.mls.radius_spacing_factor);
+  o.mls.k = config.get<int>("mls.k", o.mls.k);
+  o.mls.min_neighbours = config.get<int>("mls.min_neighbours", o.mls.min_neighbours);
+  o.mls.regularisation = config.get<double>("mls.regularisation", o.mls.regularisation);
+  o.mls.outside_value = config.get<double>("mls.outside_value", o.mls.outside_value);
+  o.mls.narrow_band = config.get<bool>("mls.narrow_band", o.mls.narrow_band);
+  o.mls.band_voxels = config.get<double>("mls.band_voxels", o.mls.band_voxels);
+  o.mls.block_size = config.get<int>("mls.block_size", o.mls.block_size);
+  o.constraints.initial_epsilon = config.get<double>("constraints.initial_epsilon", o.constraints.initial_epsilon);
+  o.constraints.max_halvings = config.get<int>("constraints.max_halvings", o.constraints.max_halvings);
+  o.margin_fraction = config.get<double>("grid.margin_fraction", o.margin_fraction);
+  o.trim_factor = config.get<double>("trim_factor", o.trim_factor);
+  o.marching_cubes.iso_value = config.get<double>("marching_cubes.iso_value", o.marching_cubes.iso_value);
+  o.cgal_mesher.angle_bound = config.get<double>("cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
+  o.cgal_mesher.radius_bound = config.get<double>("cgal_mesher.radius_bound", o.cgal_mesher.radius_bound);
+  o.cgal_mesher.distance_bound = config.get<double>("cgal_mesher.distance_bound", o.cgal_mesher.distance_bound);
   o.reference.cgal_poisson_spacing_factor =
-      vc3d::tools::surface::read<double>(config, "reference.cgal_poisson_spacing_factor", o.reference.cgal_poisson_spacing_factor);
-  o.reference.pcl_poisson_depth = vc3d::tools::surface::read<int>(config, "reference.pcl_poisson_depth", o.reference.pcl_poisson_depth);
-  o.reference.greedy_radius_factor = vc3d::tools::surface::read<double>(config, "reference.greedy_radius_factor", o.reference.greedy_radius_factor);
-  o.reference.mls_radius_factor = vc3d::tools::surface::read<double>(config, "reference.mls_radius_factor", o.reference.mls_radius_factor);
-  o.normals.k = vc3d::tools::surface::read<int>(config, "normals.k", o.normals.k);
-  o.normals.orientation_k = vc3d::tools::surface::read<int>(config, "normals.orientation_k", o.normals.orientation_k);
+      config.get<double>("reference.cgal_poisson_spacing_factor", o.reference.cgal_poisson_spacing_factor);
+  o.reference.pcl_poisson_depth = config.get<int>("reference.pcl_poisson_depth", o.reference.pcl_poisson_depth);
+  o.reference.greedy_radius_factor = config.get<double>("reference.greedy_radius_factor", o.reference.greedy_radius_factor);
+  o.reference.mls_radius_factor = config.get<double>("reference.mls_radius_factor", o.reference.mls_radius_factor);
+  o.normals.k = config.get<int>("normals.k", o.normals.k);
+  o.normals.orientation_k = config.get<int>("normals.orientation_k", o.normals.orientation_k);
 }
 
 }  // namespace vc3d::tools::surface

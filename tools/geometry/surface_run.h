@@ -40,16 +40,6 @@ class Config;
 
 namespace vc3d::tools::surface {
 
-/// config.get(key, fallback), marking the key as used also when the fallback was inserted
-/// (Config::get with a fallback does not mark the key it inserts, so check_all_used() would
-/// reject every default).
-template <typename T, typename C>
-T read(C& config, const std::string& key, const T& fallback) {
-  T value = config.template get<T>(key, fallback);
-  (void)config.has(key);
-  return value;
-}
-
 /// Reads every reconstruction key of `config` (mls.*, constraints.*, grid.*, cgal_mesher.*,
 /// reference.*, normals.*) into `options`, defaults recorded for those missing.
 /// Throws ConfigError / std::invalid_argument for bad values.

@@ -24,15 +24,6 @@ using vc3d::tools::UsageError;
 
 namespace {
 
-// Config::get(key, fallback) records a missing key's default without marking it read; has()
-// marks it, so check_all_used() accepts the recorded default.
-template <typename T>
-T get_or(Config& config, const std::string& key, const T& fallback) {
-  const T value = config.get<T>(key, fallback);
-  config.has(key);
-  return value;
-}
-
 template <std::size_t N>
 std::array<double, N> get_array(Config& config, const std::string& key) {
   const auto values = config.get<std::vector<double>>(key);
@@ -57,11 +48,11 @@ void require_value(Config& config, const std::string& key, const std::string& ex
 template <std::size_t N>
 std::pair<std::array<double, N>, bool> get_param(Config& config, const std::string& key) {
   auto value = get_array<N>(config, key + ".val");
-  return {value, get_or<bool>(config, key + ".opt", false)};
+  return {value, config.get<bool>(key + ".opt", false)};
 }
 
 std::pair<double, bool> get_scalar_param(Config& config, const std::string& key) {
-  return {config.get<double>(key + ".val"), get_or<bool>(config, key + ".opt", false)};
+  return {config.get<double>(key + ".val"), config.get<bool>(key + ".opt", false)};
 }
 
 // The scene of `implicit_function`: the SDF shape and its volume, parameters frozen unless opt.
@@ -91,7 +82,7 @@ std::shared_ptr<vr::SdfVolume> make_scene(Config& config) {
   }
   shape->named_parameters()["center"].requires_grad_(center_opt);
   vr::SdfVolumeOptions options;
-  options.rainbow = get_or<bool>(config, "implicit_function.feature.rainbow", false);
+  options.rainbow = config.get<bool>("implicit_function.feature.rainbow", false);
   const auto [feature, feature_opt] = get_param<3>(config, "implicit_function.feature");
   options.feature = feature;
   const auto [alpha, alpha_opt] = get_scalar_param(config, "implicit_function.alpha");
@@ -203,7 +194,7 @@ int main(int argc, char** argv) {
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const int threads = vc3d::tools::configure_threads(opts.threads);
     Config config = vc3d::tools::load_config(opts);
-    const auto seed = get_or<std::int64_t>(config, "seed", 1);
+    const auto seed = config.get<std::int64_t>("seed", 1);
     const std::string type = config.get<std::string>("type");
     if (type != "render" && type != "train") {
       throw UsageError(config.source() + ": type '" + type + "' is not 'render' or 'train'");
@@ -215,10 +206,10 @@ int main(int argc, char** argv) {
     if (render_options.chunk_size <= 0) {
       throw UsageError(config.source() + ": renderer.chunk_size must be positive");
     }
-    render_options.white_background = get_or<bool>(config, "renderer.white_background", false);
+    render_options.white_background = config.get<bool>("renderer.white_background", false);
     const vr::StratifiedSampler sampler = make_sampler(config);
     auto scene = make_scene(config);
-    const int n_views = get_or<int>(config, "output.n_views", 20);
+    const int n_views = config.get<int>("output.n_views", 20);
     if (n_views < 1 || n_views > 1000) throw UsageError("output.n_views must lie in [1, 1000]");
 
     vr::FitViewsOptions fit;
