@@ -7,7 +7,7 @@ training:
   lr: 0.01
   lr_schedule: exponential
   lr_final_factor: 0.1
-  max_steps: 1500
+  max_steps: 12000     # about 12 minutes on an idle 2-core CPU; --max-minutes caps slower machines
   max_minutes: 15
   checkpoint_interval: 100
   checkpoint_minutes: [1, 2, 5, 10]

@@ -1,8 +1,8 @@
-// bench_nerf: training and rendering speed of the two NeRF recipes on the lego data, samples per
+// vc3d-bench-nerf: training and rendering speed of the two NeRF recipes on the lego data, samples per
 // ray with and without the occupancy grid, and PSNR against training wall time from the
 // time-stamped checkpoints of a `vc3d-nerf train` run. Prints JSON on stdout.
 //
-//   bench_nerf --data ../shared/data/lego_400 [--run OUT_OF_TRAIN_FAST] [--eval-views 200]
+//   vc3d-bench-nerf --data ../shared/data/lego_400 [--run OUT_OF_TRAIN_FAST] [--eval-views 200]
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -54,7 +54,7 @@ Render render_views(rn::RadianceField& field, const NerfRecipe& r, const rn::Ner
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"bench_nerf: NeRF training/rendering speed and PSNR against wall time (JSON)"};
+  CLI::App app{"vc3d-bench-nerf: NeRF training/rendering speed and PSNR against wall time (JSON)"};
   fs::path data, run_dir;
   int threads = 0, eval_views = 200, train_steps = 10, speed_views = 2;
   app.add_option("--data", data, "Blender-format lego folder")->required();

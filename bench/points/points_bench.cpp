@@ -3,7 +3,7 @@
 // Open3D's compute_point_cloud_distance (when python3-open3d is installed) and a bare nanoflann
 // kd-tree query of the same points, all in the same run. Prints JSON on stdout.
 //
-// Usage: points_bench [--threads N] [--quick] [--max-n N]
+// Usage: vc3d-bench-points [--threads N] [--quick] [--max-n N]
 #include <malloc.h>
 
 #include <chrono>
@@ -133,7 +133,7 @@ nlohmann::json entry(const Measure& m, double reference) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"points_bench: Chamfer/Hausdorff ops vs torch::cdist, Open3D and a bare kd-tree query (JSON)"};
+  CLI::App app{"vc3d-bench-points: Chamfer/Hausdorff ops vs torch::cdist, Open3D and a bare kd-tree query (JSON)"};
   int threads = 0;
   bool quick = false;
   long long max_n = 1000000;
@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
     nlohmann::json row = {{"B", c.B}, {"N", c.N}, {"M", c.N}, {"repetitions", reps},
                           {"auto_method", vl::resolve_method(vl::NeighborMethod::Auto, c.N, c.N) ==
                                                   vl::NeighborMethod::KdTree ? "kd_tree" : "brute_force"}};
-    std::cerr << "points_bench: B=" << c.B << " N=M=" << c.N << "\n";
+    std::cerr << "vc3d-bench-points: B=" << c.B << " N=M=" << c.N << "\n";
     const Measure kd = measure(reps, [&] { return bare_kd_chamfer(x, y); });
     // Reference values: double-precision brute force where affordable, else the bare kd-tree.
     double ref_cd = kd.value, ref_hd = 0;

@@ -16,7 +16,7 @@
 namespace g = vc3d::geometry;
 
 int main(int argc, char** argv) {
-  CLI::App app{"surface_bench: MLS and reference reconstructions, time against quality (JSON)", "surface_bench"};
+  CLI::App app{"vc3d-bench-surface: MLS and reference reconstructions, time against quality (JSON)", "vc3d-bench-surface"};
   std::string input = (std::filesystem::path(VC3D_DATA_DIR) / "bunny/bunny_3dvc_hw2_normals.ply").string();
   std::string reference =
       (std::filesystem::path(VC3D_SHARED_DATA_DIR) / "bunny/stanford_reconstruction/bun_zipper.ply").string();
@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
     qo.samples = samples;
     nlohmann::json runs = nlohmann::json::array();
     auto run = [&](const std::string& name, const g::ReconstructOptions& o) -> nlohmann::json {
-      std::cerr << "surface_bench: " << name << "\n";
+      std::cerr << "vc3d-bench-surface: " << name << "\n";
       nlohmann::json j{{"name", name}, {"method", g::to_string(o.method)}};
       try {
         const g::Reconstruction r = g::reconstruct(cloud, o);

@@ -15,6 +15,9 @@ if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then
 else
   "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --output-dir "$out/box"
   "$VC3D_BIN/vc3d-render" --config "$root/configs/sphere.yaml" --output-dir "$out/sphere"
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --output-dir "$out/train_box"
+  # The course's fit (1000 epochs at lr 5e-4) takes minutes; 100 epochs at lr 1e-2 reach the
+  # same box within 0.005 (docs/rendering.md).
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --output-dir "$out/train_box" \
+    --set training.num_epochs=100 --set training.batch_size=2048 --set training.lr=0.01
 fi
 cat "$out/"*/scene.json >&2

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Problem 3 (surface reconstruction): the shipped bunny reconstructed with MLS at degrees 0, 1
 # and 2 next to CGAL's Poisson, each with mesh.ply, constraints.ply, PNGs and metrics.json (quality
-# against the scanned bun_zipper.ply when ../shared/data is present). The full form also runs
-# vc3d-surface-experiment (table, side-by-side picture, speed-against-error plot, answers).
-# VC3D_DEMO_QUICK=1 uses resolution 96 and 30k quality samples and skips the experiment.
+# against the scanned bun_zipper.ply when ../shared/data is present). VC3D_DEMO_QUICK=1 uses
+# resolution 96 and 30k quality samples. The full study is `vc3d-surface-experiment`
+# (docs/geometry.md).
 set -euo pipefail
 out="$VC3D_OUT/surface"
 mkdir -p "$out"
@@ -22,6 +22,3 @@ for degree in 0 1 2; do
     --output-dir "$out/mls-degree$degree"
 done
 "$VC3D_BIN/vc3d-reconstruct" --method cgal-poisson "${ref[@]}" "${quick[@]}" --output-dir "$out/cgal-poisson"
-if [ "${VC3D_DEMO_QUICK:-0}" != "1" ] && [ -f "$scan" ]; then
-  "$VC3D_BIN/vc3d-surface-experiment" --reference "$scan" --output-dir "$out/experiment"
-fi

@@ -200,10 +200,12 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   double psnr_sum = 0, ssim_sum = 0;
   std::int64_t samples = 0;
   std::vector<torch::Tensor> top, bottom;
-  const auto t0 = std::chrono::steady_clock::now();
+  double seconds = 0;  // rendering only, not the metrics
   for (std::int64_t v = 0; v < V; ++v) {
+    const auto t0 = std::chrono::steady_clock::now();
     const auto image = render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
                                    test.cameras[v], &samples);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double p = rn::psnr(image, test.images[v]);
     const double s = rn::ssim(image, test.images[v]);
     psnr_sum += p;
@@ -215,7 +217,6 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
     }
     progress.update(static_cast<std::size_t>(v + 1), "psnr " + format(psnr_sum / (v + 1)));
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double rays = double(V) * test.width * test.height;
   nlohmann::json metrics = {{"psnr_mean", psnr_sum / V},
                             {"ssim_mean", ssim_sum / V},
