@@ -159,11 +159,11 @@ const std::vector<SectionInfo>& sections() {
       {Section::kNerf, "p1-nerf", "Problem 1: neural radiance field (lego)",
        "build/bin/vc3d-nerf render --config configs/nerf_lego.yaml --output-dir outputs/nerf"},
       {Section::kPoints, "p2-points", "Problem 2: single image to point cloud",
-       "build/bin/vc3d-points experiment --config configs/points.yaml --data DIR --output-dir "
-       "outputs/points"},
+       "build/bin/vc3d-cubes --output-dir outputs/cubes && build/bin/vc3d-points experiment "
+       "--config configs/points.yaml --data outputs/cubes --output-dir outputs/points-experiment"},
       {Section::kSurface, "p3-surface", "Problem 3: surface reconstruction",
-       "build/bin/vc3d-surface-experiment --input data/bunny/bunny.ply --reference REF.ply "
-       "--output-dir outputs/surface"},
+       "build/bin/vc3d-surface-experiment --reference "
+       "../shared/data/bunny/stanford_reconstruction/bun_zipper.ply --output-dir outputs/surface-experiment"},
       {Section::kBenchmarks, "benchmarks", "Benchmarks", ""},
       {Section::kOther, "other", "Other runs", ""},
   };
@@ -535,6 +535,13 @@ std::string read_web_asset(const fs::path& dir, const std::string& name) {
 }
 
 }  // namespace
+
+std::string how_to_make(Section section) {
+  for (const auto& info : sections()) {
+    if (info.section == section) return info.how_to_make;
+  }
+  return {};
+}
 
 Section section_of_tool(const std::string& tool) {
   if (tool == "vc3d-render") return Section::kVolumeRendering;

@@ -50,6 +50,9 @@ std::vector<Run> discover_runs(const std::vector<std::filesystem::path>& roots);
 /// The section of a tool name ("vc3d-nerf" -> kNerf; "vc3d-bench-..." -> kBenchmarks).
 Section section_of_tool(const std::string& tool);
 
+/// The command that produces a run of `section` ("" for benchmarks and other runs).
+std::string how_to_make(Section section);
+
 /// Builds the report. Throws std::invalid_argument for bad options (no runs, missing web assets)
 /// and std::runtime_error when an output cannot be written. Unreadable run files are skipped with
 /// a note in the page, never fatal.

@@ -103,12 +103,12 @@ fs::path find_in_runs(const std::vector<Run>& runs, Section section, const std::
 }
 
 std::string cited(const std::vector<Run>& runs, Section section, const std::string& file,
-                  const std::string& question, const std::string& reasoning, const std::string& make) {
+                  const std::string& question, const std::string& reasoning) {
   std::ostringstream md;
   md << "### " << question << "\n\n" << reasoning << "\n\n";
   const fs::path found = find_in_runs(runs, section, file);
   if (found.empty()) {
-    md << "_No measured run was given for this question: run `" << make
+    md << "_No measured run was given for this question: run `" << how_to_make(section)
        << "` and pass its folder to vc3d-report to see the measurements._\n";
   } else {
     md << "**Measured** (from `" << found.string() << "`):\n\n" << read_text(found) << "\n";
@@ -128,8 +128,7 @@ TheoryAnswers compute_theory_answers(const std::vector<Run>& runs) {
       "gets no learning signal, and the one point that does is, by construction, the worst outlier "
       "of either cloud: a single noisy or outlier target point decides the loss. The Chamfer "
       "distance averages over every point of both clouds, so every point receives a gradient and "
-      "single outliers are diluted.",
-      "build/bin/vc3d-points experiment --config configs/points.yaml --data DIR --output-dir outputs/points");
+      "single outliers are diluted.");
   answers.markdown += "\n" + cited(
       runs, Section::kSurface, "answers.md", "Problem 3.3: f0 against f1, and does f2 do better?",
       "A degree-0 basis fits a weighted average of constraint values (a Shepard interpolant): away "
@@ -137,8 +136,7 @@ TheoryAnswers compute_theory_answers(const std::vector<Run>& runs) {
       "of mass, rounding corners. Degree 1 fits a local plane, reproducing linear functions exactly, "
       "so the signed distance near a smooth surface is modelled well. Degree 2 adds curvature terms "
       "(10 unknowns) that need well-spread neighbourhoods: on nearly planar or sparse neighbourhoods "
-      "the system is ill-conditioned and needs regularisation.",
-      "build/bin/vc3d-surface-experiment --input data/bunny/bunny.ply --reference REF.ply --output-dir outputs/surface");
+      "the system is ill-conditioned and needs regularisation.");
   return answers;
 }
 
