@@ -39,6 +39,15 @@ function(vc3d_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endfunction()
 
+# libtorch's umbrella header costs about 20 s of compile time per translation unit on this
+# class of machine; targets with several libtorch sources precompile it once per target.
+option(VC3D_PRECOMPILE_TORCH "Precompile <torch/torch.h> in targets with several libtorch sources" ON)
+function(vc3d_precompile_torch target)
+  if(VC3D_PRECOMPILE_TORCH)
+    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+  endif()
+endfunction()
+
 # Shared data shipped with the project and the course datasets beside the checkout.
 set(VC3D_DATA_DIR ${PROJECT_SOURCE_DIR}/data)
 set(VC3D_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data CACHE PATH
