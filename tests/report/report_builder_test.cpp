@@ -144,6 +144,32 @@ BOOST_AUTO_TEST_CASE(theory_numbers_come_from_the_library) {
   fs::remove_all(out);
 }
 
+BOOST_AUTO_TEST_CASE(short_point_trainings_are_cited_without_an_experiment) {
+  // Two `vc3d-points train` folders as the demo writes them, and no analysis.md.
+  const fs::path root = fs::temp_directory_path() / "vc3d_report_short_points";
+  fs::remove_all(root);
+  for (const std::string loss : {"chamfer", "hausdorff"}) {
+    const fs::path run = root / ("clean_" + loss);
+    vc3d::write_text_atomically(run / "command.txt", "vc3d-points train --loss " + loss + "\n");
+    const double cd = loss == "chamfer" ? 0.004 : 0.02, frac = loss == "chamfer" ? 1.0 : 0.0009765625;
+    vc3d::write_text_atomically(run / "metrics.json",
+                                R"({"loss": ")" + loss + R"(", "variant": "clean", "eval": {"chamfer": )" +
+                                    std::to_string(cd) + R"(, "hausdorff": 0.2, "fscore": 0.5}})");
+    vc3d::write_text_atomically(run / "history.json",
+                                R"([{"epoch": 1, "grad_fraction": 0.5}, {"epoch": 2, "grad_fraction": )" +
+                                    std::to_string(frac) + "}]");
+  }
+  const fs::path out = fs::temp_directory_path() / "vc3d_report_short_points_out";
+  build_report(options_for(root, out));
+  const std::string md = read_all(out / "report.md");
+  BOOST_TEST(md.find("Measured in the short trainings given") != std::string::npos);
+  BOOST_TEST(md.find("| clean, hausdorff | 2.000e-02 | 0.2000 | 0.500 | 0.098% |") != std::string::npos);
+  BOOST_TEST(md.find("| clean, chamfer | 4.000e-03 | 0.2000 | 0.500 | 100.000% |") != std::string::npos);
+  BOOST_TEST(md.find("No measured run was given") != std::string::npos);  // still names the experiment
+  fs::remove_all(root);
+  fs::remove_all(out);
+}
+
 BOOST_AUTO_TEST_CASE(bad_options_are_clear_errors) {
   ReportOptions options;
   BOOST_CHECK_THROW(build_report(options), std::invalid_argument);  // no runs

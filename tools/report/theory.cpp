@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include "vc3d/learning/hausdorff_distance.h"
@@ -102,12 +103,45 @@ fs::path find_in_runs(const std::vector<Run>& runs, Section section, const std::
   return {};
 }
 
+// A table of the single trainings among the runs (`vc3d-points train` folders: metrics.json
+// with a "loss" and history.json), as `make demo` makes them: each model's evaluation metrics
+// and the fraction of predicted points that received a gradient in its last epoch. "" if none.
+std::string point_trainings_table(const std::vector<Run>& runs) {
+  std::ostringstream rows;
+  for (const auto& run : runs) {
+    if (run.section != Section::kPoints) continue;
+    const fs::path metrics_file = run.dir / "metrics.json", history_file = run.dir / "history.json";
+    if (!fs::exists(metrics_file) || !fs::exists(history_file)) continue;
+    try {
+      const auto metrics = nlohmann::json::parse(read_text(metrics_file));
+      const auto history = nlohmann::json::parse(read_text(history_file));
+      if (!metrics.contains("loss") || !history.is_array() || history.empty()) continue;
+      const auto& eval = metrics.at("eval");
+      rows << "| " << metrics.value("variant", "?") << ", " << metrics.at("loss").get<std::string>()
+           << " | " << sci(eval.at("chamfer").get<double>()) << " | "
+           << fixed(eval.at("hausdorff").get<double>()) << " | "
+           << fixed(eval.at("fscore").get<double>(), 3) << " | "
+           << fixed(100 * history.back().at("grad_fraction").get<double>(), 3) << "% |\n";
+    } catch (const nlohmann::json::exception&) {
+      continue;  // not a training run of this form
+    }
+  }
+  if (rows.str().empty()) return {};
+  return "| model | eval CD | eval HD | F-score | points with a gradient (last epoch) |\n"
+         "| --- | --- | --- | --- | --- |\n" + rows.str();
+}
+
 std::string cited(const std::vector<Run>& runs, Section section, const std::string& file,
-                  const std::string& question, const std::string& reasoning) {
+                  const std::string& question, const std::string& reasoning,
+                  const std::string& short_runs = {}) {
   std::ostringstream md;
   md << "### " << question << "\n\n" << reasoning << "\n\n";
   const fs::path found = find_in_runs(runs, section, file);
   if (found.empty()) {
+    if (!short_runs.empty()) {
+      md << "**Measured in the short trainings given** (far from converged; the experiment below "
+            "measures the full recipe):\n\n" << short_runs << "\n";
+    }
     md << "_No measured run was given for this question: run `" << how_to_make(section)
        << "` and pass its folder to vc3d-report to see the measurements._\n";
   } else {
@@ -128,7 +162,8 @@ TheoryAnswers compute_theory_answers(const std::vector<Run>& runs) {
       "gets no learning signal, and the one point that does is, by construction, the worst outlier "
       "of either cloud: a single noisy or outlier target point decides the loss. The Chamfer "
       "distance averages over every point of both clouds, so every point receives a gradient and "
-      "single outliers are diluted.");
+      "single outliers are diluted.",
+      point_trainings_table(runs));
   answers.markdown += "\n" + cited(
       runs, Section::kSurface, "answers.md", "Problem 3.3: f0 against f1, and does f2 do better?",
       "A degree-0 basis fits a weighted average of constraint values (a Shepard interpolant): away "
