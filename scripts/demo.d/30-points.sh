@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Demo step "points" (Problem 2): generates a small cube set and trains a short model with each
 # loss (Chamfer, Hausdorff) on the clean variant into "$VC3D_OUT/points". Default: 40 cubes
-# (30 training, 10 evaluation), 8 epochs (a few minutes); VC3D_DEMO_QUICK=1: 24 cubes, 3 epochs.
-# The full recipe is `vc3d-points experiment` (docs/learning.md, about 25 minutes).
+# (30 training, 10 evaluation), 8 epochs (about 35 s); VC3D_DEMO_QUICK=1: 24 cubes, 3 epochs.
+# The full recipe is `vc3d-points experiment` (docs/learning.md, about 10 minutes).
 set -euo pipefail
 out="$VC3D_OUT/points"
 mkdir -p "$out"
