@@ -39,12 +39,17 @@ function(vc3d_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endfunction()
 
-# libtorch's umbrella header costs about 20 s of compile time per translation unit on this
-# class of machine; targets with several libtorch sources precompile it once per target.
-option(VC3D_PRECOMPILE_TORCH "Precompile <torch/torch.h> in targets with several libtorch sources" ON)
+# libtorch headers dominate compile time. Sources include the parts they use (<torch/types.h>
+# for tensors, about 10 s to parse on this class of machine, against 17 s for the umbrella
+# <torch/torch.h>, which no source includes), and targets with several libtorch sources
+# precompile the parts all their sources share once (a source then starts in 2-4 s).
+option(VC3D_PRECOMPILE_TORCH "Precompile the libtorch headers shared by a target's sources" ON)
+# vc3d_precompile_torch(<target> [<header>...]): precompiles <torch/types.h> and the headers given.
 function(vc3d_precompile_torch target)
   if(VC3D_PRECOMPILE_TORCH)
-    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+    list(TRANSFORM ARGN PREPEND "<")
+    list(TRANSFORM ARGN APPEND ">")
+    target_precompile_headers(${target} PRIVATE <torch/types.h> ${ARGN})
   endif()
 endfunction()
 

@@ -18,4 +18,4 @@ vc3d_add_library(rendering
   PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX)
 target_include_directories(vc3d_rendering PRIVATE ${OpenCV_INCLUDE_DIRS})
 include(${CMAKE_CURRENT_SOURCE_DIR}/nerf_sources.cmake OPTIONAL)
-vc3d_precompile_torch(vc3d_rendering)
+vc3d_precompile_torch(vc3d_rendering torch/nn/module.h)

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <torch/serialize.h>
+
 #include "nerf_recipe.h"
 #include "tool_main.h"
 #include "vc3d/rendering/rays.h"

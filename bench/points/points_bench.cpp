@@ -18,7 +18,8 @@
 #include <CLI/CLI.hpp>
 #include <nanoflann.hpp>
 #include <nlohmann/json.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
+#include <torch/utils.h>
 
 #include "tool_main.h"
 #include "vc3d/common/atomic_file.h"

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <torch/utils.h>
+
 namespace vc3d::learning {
 
 FScore f_score(const torch::Tensor& pred, const torch::Tensor& ref, double threshold,

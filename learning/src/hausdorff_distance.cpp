@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include <torch/autograd.h>
+
 namespace vc3d::learning {
 namespace {
 

@@ -4,6 +4,12 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <torch/nn/modules/activation.h>
+#include <torch/nn/modules/batchnorm.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/utils.h>
+
 namespace vc3d::learning {
 
 torch::Tensor fibonacci_sphere(int n) {

@@ -11,6 +11,8 @@
 
 #include <nanoflann.hpp>
 
+#include <torch/utils.h>
+
 namespace vc3d::learning {
 
 namespace detail {

@@ -16,6 +16,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <torch/optim/adam.h>
+#include <torch/serialize.h>
+#include <torch/utils.h>
+
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/learning/chamfer_distance.h"

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <random>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/learning/cube_dataset.h"

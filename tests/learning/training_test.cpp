@@ -6,7 +6,7 @@
 #include <fstream>
 #include <set>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/learning/chamfer_distance.h"

@@ -7,4 +7,4 @@ vc3d_add_test_suite(vc3d_nerf_tests
 if(TARGET vc3d-nerf)
   add_dependencies(vc3d_nerf_tests vc3d-nerf)
 endif()
-vc3d_precompile_torch(vc3d_nerf_tests)
+vc3d_precompile_torch(vc3d_nerf_tests torch/nn/module.h)

@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <torch/utils.h>
+
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/sampler.h"

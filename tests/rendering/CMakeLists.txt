@@ -9,4 +9,4 @@ vc3d_add_test_suite(vc3d_rendering_tests
 if(TARGET vc3d-render)
   add_dependencies(vc3d_rendering_tests vc3d-render)
 endif()
-vc3d_precompile_torch(vc3d_rendering_tests)
+vc3d_precompile_torch(vc3d_rendering_tests torch/nn/module.h)

@@ -4,7 +4,7 @@
 #include <set>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/camera.h"

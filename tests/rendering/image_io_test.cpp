@@ -2,7 +2,7 @@
 #include <filesystem>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/image_io.h"

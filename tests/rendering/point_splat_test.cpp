@@ -1,7 +1,7 @@
 // Point splatting: a point on a pixel centre paints it with full alpha; nearer points cover
 // farther ones; points behind the camera are dropped.
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/point_splat.h"

@@ -1,6 +1,6 @@
 // StratifiedSampler: deterministic linspace samples for rendering, jittered strata for training.
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/rays.h"

@@ -2,7 +2,8 @@
 #include <cmath>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/autograd.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/compositing.h"

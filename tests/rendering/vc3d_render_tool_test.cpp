@@ -9,7 +9,7 @@
 #include <sys/wait.h>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/image_io.h"
 

@@ -4,7 +4,8 @@
 #include <memory>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
+#include <torch/utils.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/camera.h"

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/geometry/ply_io.h"

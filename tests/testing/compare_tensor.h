@@ -3,7 +3,9 @@
 
 #include <functional>
 
-#include <torch/torch.h>
+#include <torch/autograd.h>
+#include <torch/types.h>
+#include <torch/utils.h>
 
 #include "compare.h"
 

@@ -4,9 +4,9 @@
 #include <iostream>
 #include <thread>
 
+#include <ATen/Parallel.h>
 #include <c10/util/Exception.h>
 #include <omp.h>
-#include <torch/torch.h>
 
 #include "vc3d/common/atomic_file.h"
 
@@ -83,7 +83,7 @@ std::filesystem::path data_path(const std::string& relative) {
 int configure_threads(int requested) {
   int n = requested > 0 ? requested : static_cast<int>(std::thread::hardware_concurrency());
   if (n <= 0) n = 1;
-  torch::set_num_threads(n);
+  at::set_num_threads(n);
   omp_set_num_threads(n);
   return n;
 }

@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/learning/hausdorff_distance.h"
 #include "vc3d/rendering/compositing.h"

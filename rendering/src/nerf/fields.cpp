@@ -4,6 +4,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <torch/nn/modules/activation.h>
+
 #include "vc3d/rendering/nerf/harmonic_embedding.h"
 
 namespace vc3d::rendering::nerf {

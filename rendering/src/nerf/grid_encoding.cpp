@@ -6,6 +6,8 @@
 
 #include <omp.h>
 
+#include <torch/autograd.h>
+
 namespace vc3d::rendering::nerf {
 namespace {
 

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include <torch/utils.h>
+
 namespace vc3d::rendering::nerf {
 
 double psnr(const torch::Tensor& image, const torch::Tensor& reference) {

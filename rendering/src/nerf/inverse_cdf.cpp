@@ -3,6 +3,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <torch/utils.h>
+
 namespace vc3d::rendering::nerf {
 
 torch::Tensor sample_pdf(const torch::Tensor& bins, const torch::Tensor& weights, int n_samples,

@@ -3,6 +3,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <torch/utils.h>
+
 #include "vc3d/rendering/nerf/inverse_cdf.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"

@@ -4,6 +4,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <torch/utils.h>
+
 namespace vc3d::rendering::nerf {
 namespace {
 

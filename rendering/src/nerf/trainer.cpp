@@ -6,6 +6,8 @@
 #include <stdexcept>
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <torch/optim/adam.h>
+#include <torch/serialize.h>
 
 #include "vc3d/common/atomic_file.h"
 
@@ -113,6 +115,10 @@ NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSampler
                                 .betas({options_.adam_beta1, options_.adam_beta2})
                                 .eps(options_.adam_eps));
 }
+
+NerfTrainer::~NerfTrainer() = default;
+NerfTrainer::NerfTrainer(NerfTrainer&&) noexcept = default;
+NerfTrainer& NerfTrainer::operator=(NerfTrainer&&) noexcept = default;
 
 double NerfTrainer::learning_rate(std::int64_t step) const {
   if (options_.lr_schedule == "step")

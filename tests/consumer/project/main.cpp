@@ -5,6 +5,8 @@
 
 #include <vc3d/rendering.h>
 
+#include <torch/utils.h>
+
 int main() {
   namespace vr = vc3d::rendering;
   torch::NoGradGuard no_grad;

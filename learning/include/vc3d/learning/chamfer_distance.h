@@ -4,7 +4,7 @@
 // Definition, tie rule and comparison with PyTorch3D / Open3D / point-cloud-utils:
 // docs/conventions.md, section "learning".
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/learning/nearest_neighbors.h"
 

@@ -2,7 +2,7 @@
 // F-score of a predicted point set against a reference at a distance threshold (Tatarchenko et
 // al., "What Do Single-view 3D Reconstruction Networks Learn?", CVPR 2019). Evaluation only.
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/learning/nearest_neighbors.h"
 

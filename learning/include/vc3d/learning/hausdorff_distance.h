@@ -3,7 +3,7 @@
 // with C++ forward and backward kernels, float and double, exact nearest neighbours).
 // Definition, tie rule and comparison with other libraries: docs/conventions.md, "learning".
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/learning/nearest_neighbors.h"
 

@@ -3,7 +3,7 @@
 // distances (chamfer_distance.h, hausdorff_distance.h, f_score.h). Definitions and the tie rule:
 // docs/conventions.md, section "learning".
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::learning {
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/learning/cube_dataset.h"
 #include "vc3d/learning/image_to_points.h"

@@ -6,7 +6,7 @@
 #include <functional>
 #include <vector>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/sampler.h"

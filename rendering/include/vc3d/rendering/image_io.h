@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <vector>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering {
 

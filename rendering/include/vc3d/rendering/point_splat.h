@@ -6,7 +6,7 @@
 #include <array>
 #include <cstdint>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/camera.h"
 

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <memory>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/rays.h"
 

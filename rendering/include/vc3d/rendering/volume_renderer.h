@@ -3,7 +3,8 @@
 
 #include <cstdint>
 
-#include <torch/torch.h>
+#include <torch/nn/module.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/rays.h"

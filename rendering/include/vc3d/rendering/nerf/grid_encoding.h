@@ -17,7 +17,7 @@
 #include <cstdint>
 #include <vector>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering::nerf {
 

@@ -2,7 +2,7 @@
 // Positional encodings of the course's NeRF (Mildenhall et al., ECCV 2020, eq. 4, in PyTorch3D's
 // HarmonicEmbedding layout) and the spherical-harmonics direction encoding of the fast field.
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering::nerf {
 

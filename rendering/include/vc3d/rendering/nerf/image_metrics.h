@@ -1,7 +1,7 @@
 #pragma once
 // Image quality metrics for NeRF evaluation.
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering::nerf {
 

@@ -2,7 +2,7 @@
 // Inverse-CDF (importance) sampling of a piecewise-constant density along rays: the fine pass of
 // hierarchical sampling (Mildenhall et al. 2020, section 5.2, eq. 5).
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering::nerf {
 

@@ -15,7 +15,7 @@
 #include <optional>
 #include <string>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <functional>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering::nerf {
 

@@ -6,7 +6,7 @@
 // Written with torch ops so autograd gives the backward pass; the per-ray exclusive prefix sums
 // are taken in double over the whole packed array and differenced at ray starts.
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/nerf/ray_marching.h"
 

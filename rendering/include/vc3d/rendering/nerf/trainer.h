@@ -10,11 +10,15 @@
 #include <optional>
 #include <string>
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/nerf_renderer.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
+
+namespace torch::optim {
+class Adam;  // <torch/optim/adam.h>, included by trainer.cpp only
+}
 
 namespace vc3d::rendering::nerf {
 
@@ -60,6 +64,9 @@ class NerfTrainer {
               const std::optional<OccupancyGridOptions>& grid, const TrainOptions& options,
               torch::Tensor pixels, torch::Tensor origins, torch::Tensor directions,
               torch::Tensor background);
+  ~NerfTrainer();
+  NerfTrainer(NerfTrainer&&) noexcept;
+  NerfTrainer& operator=(NerfTrainer&&) noexcept;
 
   /// One optimisation step (occupancy update first when due).
   StepStats step();

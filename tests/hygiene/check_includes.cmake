@@ -1,0 +1,36 @@
+# Build-time hygiene, run by CTest as `cmake -DSOURCE_DIR=... -P check_includes.cmake`
+# (-DSUFFIX=.in scans *.h.in / *.cpp.in instead: the fixture that shows the check can fail):
+# - public headers (<subsystem>/include) include no CGAL, PCL, VTK or Boost.Test headers, so a
+#   user's translation unit does not pay for them;
+# - no source includes libtorch's umbrella <torch/torch.h> (about 17 s of parsing per translation
+#   unit against 10 s for <torch/types.h>); sources include the parts they use.
+if(NOT SOURCE_DIR)
+  message(FATAL_ERROR "check_includes: pass -DSOURCE_DIR=<vc3d checkout>")
+endif()
+set(failures "")
+if(NOT DEFINED SUFFIX)
+  set(SUFFIX "")
+endif()
+foreach(subsystem common rendering learning geometry)
+  file(GLOB_RECURSE headers "${SOURCE_DIR}/${subsystem}/include/*.h${SUFFIX}")
+  foreach(header ${headers})
+    file(STRINGS "${header}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"](CGAL/|pcl/|vtk|boost/test)")
+    foreach(line ${lines})
+      string(APPEND failures "  ${header}: ${line} (a heavy dependency in a public header)\n")
+    endforeach()
+  endforeach()
+endforeach()
+foreach(dir common rendering learning geometry tools tests bench)
+  file(GLOB_RECURSE sources "${SOURCE_DIR}/${dir}/*.h${SUFFIX}"
+       "${SOURCE_DIR}/${dir}/*.cpp${SUFFIX}")
+  foreach(source ${sources})
+    file(STRINGS "${source}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*<torch/torch\\.h>")
+    foreach(line ${lines})
+      string(APPEND failures "  ${source}: ${line} (include the libtorch parts used instead)\n")
+    endforeach()
+  endforeach()
+endforeach()
+if(failures)
+  message(FATAL_ERROR "check_includes: found\n${failures}")
+endif()
+message(STATUS "check_includes: public headers and sources are clean")
