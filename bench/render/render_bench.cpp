@@ -1,10 +1,11 @@
 // vc3d-bench-render: volume rendering speed of the course's box (256x256) against samples per
 // ray and chunk size, next to the memory-copy bandwidth of this machine measured in the same run,
-// compositing against a naive per-sample loop, and speed against error (PSNR against a
-// 1024-sample render). Prints JSON on stdout.
+// compositing (fused kernel, torch ops, naive per-sample loop), and speed against error (PSNR
+// against a 1024-sample render). Prints JSON on stdout.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -12,7 +13,8 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
+#include <torch/utils.h>
 
 #include "tool_main.h"
 #include "vc3d/rendering.h"
@@ -111,28 +113,51 @@ int main(int argc, char** argv) {
   }
   json << "\n  ],\n";
 
-  // Compositing alone against the naive per-sample recurrence (the course's formula as a loop).
+  // Compositing alone: the fused kernel against the same formula in torch ops and against the
+  // naive per-sample recurrence (the course's formula as a loop of torch ops over samples),
+  // forward alone and forward + backward.
   {
     const std::int64_t R = 65536, S = 64;
     const auto deltas = torch::rand({R, S}) * 0.1;
     const auto sigmas = torch::rand({R, S}) * 10;
-    const double t_fast = best_time(repeats, [&] { vr::compute_weights(deltas, sigmas); });
-    auto naive = [&] {
+    const auto probe = torch::rand({R, S});
+    auto naive = [&](const torch::Tensor& s) {
       auto T = torch::ones({R});
-      auto w = torch::empty({R, S});
+      std::vector<torch::Tensor> w;
       for (std::int64_t i = 0; i < S; ++i) {
-        const auto a = torch::exp(-sigmas.select(1, i) * deltas.select(1, i));
-        w.select(1, i).copy_(T * (1 - a));
+        const auto a = torch::exp(-s.select(1, i) * deltas.select(1, i));
+        w.push_back(T * (1 - a));
         T = T * a;
       }
-      return w;
+      return torch::stack(w, 1);
     };
-    const double t_naive = best_time(repeats, naive);
-    const double diff = (vr::compute_weights(deltas, sigmas) - naive()).abs().max().item<double>();
-    json << "  \"compute_weights\": {\"rays\": " << R << ", \"samples\": " << S
-         << ", \"seconds\": " << t_fast << ", \"naive_loop_seconds\": " << t_naive
-         << ", \"speedup_vs_naive\": " << t_naive / t_fast << ", \"max_abs_diff_vs_naive\": " << diff
-         << "},\n";
+    auto backend = [&](vr::WeightsBackend b) {
+      return [&deltas, b](const torch::Tensor& s) { return vr::compute_weights(deltas, s, b); };
+    };
+    const std::pair<const char*, std::function<torch::Tensor(const torch::Tensor&)>> variants[] = {
+        {"fused", backend(vr::WeightsBackend::Fused)},
+        {"torch_ops", backend(vr::WeightsBackend::TorchOps)},
+        {"naive_loop", naive}};
+    const auto reference = naive(sigmas.to(torch::kDouble)).to(torch::kFloat);
+    json << "  \"compute_weights\": {\"rays\": " << R << ", \"samples\": " << S << ", \"variants\": [";
+    for (std::size_t v = 0; v < 3; ++v) {
+      const auto& f = variants[v].second;
+      const double forward = best_time(std::max(repeats, 3), [&] {
+        torch::NoGradGuard no_grad;
+        f(sigmas);
+      });
+      const double both = best_time(std::max(repeats, 3), [&] {
+        torch::AutoGradMode enable_grad(true);  // main() runs under NoGradGuard
+        auto s = sigmas.clone().requires_grad_(true);
+        (f(s) * probe).sum().backward();
+      });
+      torch::NoGradGuard no_grad;
+      const double diff = (f(sigmas) - reference).abs().max().item<double>();
+      json << (v ? ", " : "") << "{\"name\": \"" << variants[v].first
+           << "\", \"forward_seconds\": " << forward << ", \"forward_backward_seconds\": " << both
+           << ", \"max_abs_diff_vs_double\": " << diff << "}";
+    }
+    json << "]},\n";
   }
 
   // Speed against error: PSNR of the colour against a reference_samples render, for the course's

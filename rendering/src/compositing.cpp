@@ -1,15 +1,18 @@
 #include "vc3d/rendering/compositing.h"
 
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include <ATen/Parallel.h>
+#include <torch/autograd.h>
+
 namespace vc3d::rendering {
 
-torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& densities) {
-  TORCH_CHECK(deltas.defined() && densities.defined(), "compute_weights: undefined input");
-  TORCH_CHECK(deltas.sizes() == densities.sizes(), "compute_weights: deltas ", deltas.sizes(),
-              " and densities ", densities.sizes(), " must have the same shape (..., S)");
-  TORCH_CHECK(deltas.dim() >= 1 && deltas.size(-1) >= 1,
-              "compute_weights: inputs need a non-empty sample axis, got ", deltas.sizes());
-  TORCH_CHECK(deltas.is_floating_point() && densities.is_floating_point(),
-              "compute_weights: inputs must be floating point");
+namespace {
+
+// The log-space formula in torch ops: any device, any order of derivative.
+torch::Tensor weights_from_torch_ops(const torch::Tensor& deltas, const torch::Tensor& densities) {
   // Optical depth of each segment; a zero-length segment contributes exactly 0 (no 0 * inf).
   const torch::Tensor tau =
       torch::where(deltas > 0, densities * deltas, torch::zeros_like(densities));
@@ -20,6 +23,129 @@ torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& 
       {torch::zeros_like(tau.narrow(-1, 0, 1)), inclusive.narrow(-1, 0, tau.size(-1) - 1)}, -1);
   // w_i = T_i (1 - exp(-tau_i)) with 1 - exp(-x) = -expm1(-x) (accurate for small tau).
   return torch::exp(-shifted) * -torch::expm1(-tau);
+}
+
+// Rays per parallel task: one ray is S samples of a few flops, so tasks hold many rays.
+constexpr std::int64_t kRaysPerTask = 256;
+
+template <typename scalar_t>
+scalar_t optical_depth(scalar_t delta, scalar_t sigma) {
+  return delta > 0 ? sigma * delta : scalar_t(0);
+}
+
+// The same formula, one pass per ray: the exclusive sum of optical depths is accumulated in
+// double, so T_i is exact after a huge tau and no (R, S) temporaries are made.
+template <typename scalar_t>
+void weights_forward_kernel(const scalar_t* deltas, const scalar_t* sigmas, scalar_t* weights,
+                            std::int64_t rays, std::int64_t S) {
+  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t begin, std::int64_t end) {
+    for (std::int64_t r = begin; r < end; ++r) {
+      const scalar_t* d = deltas + r * S;
+      const scalar_t* s = sigmas + r * S;
+      scalar_t* w = weights + r * S;
+      double depth = 0.0;  // sum_{j<i} tau_j
+      for (std::int64_t i = 0; i < S; ++i) {
+        const scalar_t tau = optical_depth(d[i], s[i]);
+        w[i] = std::exp(static_cast<scalar_t>(-depth)) * -std::expm1(-tau);
+        depth += tau;
+      }
+    }
+  });
+}
+
+// Backward of L(w): with T_{k+1} = exp(-sum_{j<=k} tau_j), dw_k/dtau_k = T_{k+1} and
+// dw_i/dtau_k = -w_i for i > k, so dL/dtau_k = g_k T_{k+1} - sum_{i>k} g_i w_i (a suffix sum,
+// one reverse pass over the saved weights); then dtau/dsigma = delta and dtau/ddelta = sigma
+// where delta > 0, else 0. The sums run in double, the exponentials in scalar_t.
+template <typename scalar_t>
+void weights_backward_kernel(const scalar_t* deltas, const scalar_t* sigmas,
+                             const scalar_t* weights, const scalar_t* grad_w,
+                             scalar_t* grad_deltas, scalar_t* grad_sigmas, std::int64_t rays,
+                             std::int64_t S) {
+  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t begin, std::int64_t end) {
+    std::vector<scalar_t> t_next(static_cast<std::size_t>(S));  // T_{k+1}
+    for (std::int64_t r = begin; r < end; ++r) {
+      const scalar_t* d = deltas + r * S;
+      const scalar_t* s = sigmas + r * S;
+      const scalar_t* w = weights + r * S;
+      const scalar_t* g = grad_w + r * S;
+      double depth = 0.0;
+      for (std::int64_t i = 0; i < S; ++i) {
+        depth += optical_depth(d[i], s[i]);
+        t_next[i] = std::exp(static_cast<scalar_t>(-depth));
+      }
+      double suffix = 0.0;  // sum_{i>k} g_i w_i
+      for (std::int64_t k = S - 1; k >= 0; --k) {
+        const scalar_t grad_tau = static_cast<scalar_t>(g[k] * t_next[k] - suffix);
+        suffix += static_cast<double>(g[k]) * w[k];
+        const bool open = d[k] > 0;
+        if (grad_sigmas) grad_sigmas[r * S + k] = open ? grad_tau * d[k] : scalar_t(0);
+        if (grad_deltas) grad_deltas[r * S + k] = open ? grad_tau * s[k] : scalar_t(0);
+      }
+    }
+  });
+}
+
+// First derivatives only: the backward is a loop, not a graph of torch ops.
+class WeightsFunction : public torch::autograd::Function<WeightsFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& deltas,
+                               const torch::Tensor& densities) {
+    const auto d = deltas.contiguous();
+    const auto s = densities.contiguous();
+    auto w = torch::empty_like(d);
+    const std::int64_t S = d.size(-1);
+    AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "compute_weights_forward", [&] {
+      weights_forward_kernel<scalar_t>(d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(),
+                                       w.data_ptr<scalar_t>(), d.numel() / S, S);
+    });
+    ctx->save_for_backward({d, s, w});
+    return w;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor& d = saved[0];
+    const torch::Tensor& s = saved[1];
+    const torch::Tensor& w = saved[2];
+    const torch::Tensor g = grads[0].contiguous();
+    const bool want_d = ctx->needs_input_grad(0), want_s = ctx->needs_input_grad(1);
+    torch::Tensor grad_d = want_d ? torch::empty_like(d) : torch::Tensor();
+    torch::Tensor grad_s = want_s ? torch::empty_like(s) : torch::Tensor();
+    const std::int64_t S = d.size(-1);
+    AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "compute_weights_backward", [&] {
+      weights_backward_kernel<scalar_t>(d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(),
+                                        w.data_ptr<scalar_t>(), g.data_ptr<scalar_t>(),
+                                        want_d ? grad_d.data_ptr<scalar_t>() : nullptr,
+                                        want_s ? grad_s.data_ptr<scalar_t>() : nullptr,
+                                        d.numel() / S, S);
+    });
+    return {grad_d, grad_s};
+  }
+};
+
+}  // namespace
+
+torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& densities,
+                              WeightsBackend backend) {
+  TORCH_CHECK(deltas.defined() && densities.defined(), "compute_weights: undefined input");
+  TORCH_CHECK(deltas.sizes() == densities.sizes(), "compute_weights: deltas ", deltas.sizes(),
+              " and densities ", densities.sizes(), " must have the same shape (..., S)");
+  TORCH_CHECK(deltas.dim() >= 1 && deltas.size(-1) >= 1,
+              "compute_weights: inputs need a non-empty sample axis, got ", deltas.sizes());
+  TORCH_CHECK(deltas.is_floating_point() && densities.is_floating_point(),
+              "compute_weights: inputs must be floating point");
+  TORCH_CHECK(deltas.device() == densities.device(), "compute_weights: deltas on ",
+              deltas.device(), ", densities on ", densities.device());
+  const auto dtype = torch::promote_types(deltas.scalar_type(), densities.scalar_type());
+  const bool fused_ok = deltas.device().is_cpu() &&
+                        (dtype == torch::kFloat || dtype == torch::kDouble);
+  if (backend == WeightsBackend::TorchOps || (backend == WeightsBackend::Auto && !fused_ok))
+    return weights_from_torch_ops(deltas, densities);
+  TORCH_CHECK(fused_ok, "compute_weights: the fused backend needs float32 or float64 CPU "
+              "tensors, got ", dtype, " on ", deltas.device());
+  return WeightsFunction::apply(deltas.to(dtype), densities.to(dtype));
 }
 
 torch::Tensor aggregate(const torch::Tensor& weights, const torch::Tensor& values) {

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include <boost/test/unit_test.hpp>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/compositing.h"
@@ -156,6 +156,52 @@ BOOST_AUTO_TEST_CASE(weights_sum_to_at_most_one_and_rays_that_miss_give_zero) {
   BOOST_TEST((w.sum(-1) <= 1.0 + 1e-6).all().item<bool>());
   const auto empty = vr::compute_weights(deltas, torch::zeros_like(deltas));
   BOOST_TEST(empty.abs().max().item<double>() == 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(fused_and_torch_ops_backends_agree_on_values_and_gradients) {
+  // Mixed scales in one batch: ordinary samples, zero-length segments, a run of huge densities
+  // and the 1e10 last delta; both inputs get a gradient through both backends.
+  using torch::indexing::Slice;
+  torch::manual_seed(15);
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    auto deltas = torch::rand({6, 33}, dtype) * 0.2;
+    deltas.index_put_({Slice(), 5}, 0.0);
+    deltas.index_put_({Slice(), -1}, 1e10);
+    auto densities = torch::rand({6, 33}, dtype) * 5;
+    densities.index_put_({2, Slice(10, 14)}, 1e8);
+    densities.index_put_({3}, 0.0);
+    const auto probe = torch::rand({6, 33}, dtype);
+    std::vector<torch::Tensor> w, gd, gs;
+    for (auto backend : {vr::WeightsBackend::Fused, vr::WeightsBackend::TorchOps}) {
+      auto d = deltas.clone().requires_grad_(true), s = densities.clone().requires_grad_(true);
+      const auto out = vr::compute_weights(d, s, backend);
+      (out * probe).sum().backward();
+      w.push_back(out.detach());
+      gd.push_back(d.grad());
+      gs.push_back(s.grad());
+    }
+    const double tol = dtype == torch::kFloat ? 1e-6 : 1e-14;
+    BOOST_TEST(all_close(w[0], w[1], tol));
+    BOOST_TEST(all_close(gd[0], gd[1], tol, tol));
+    BOOST_TEST(all_close(gs[0], gs[1], tol, tol));
+    BOOST_TEST(torch::isfinite(gs[0]).all().item<bool>());
+    // Zero-length segments pass no gradient to either input.
+    BOOST_TEST(gs[0].select(1, 5).abs().max().item<double>() == 0.0);
+    BOOST_TEST(gd[0].select(1, 5).abs().max().item<double>() == 0.0);
+  }
+  // Non-contiguous inputs (a transposed view) and mixed dtypes give the same weights.
+  const auto d = (torch::rand({16, 4}, torch::kDouble) * 0.3).t();
+  const auto s = torch::rand({4, 16}) * 3;
+  BOOST_TEST(vr::compute_weights(d, s).scalar_type() == torch::kDouble);
+  BOOST_TEST(all_close(vr::compute_weights(d, s, vr::WeightsBackend::Fused),
+                       vr::compute_weights(d, s, vr::WeightsBackend::TorchOps), 1e-15));
+}
+
+BOOST_AUTO_TEST_CASE(fused_backend_rejects_what_it_cannot_run) {
+  const auto half = torch::rand({2, 3}).to(torch::kHalf);
+  BOOST_CHECK_THROW(vr::compute_weights(half, half, vr::WeightsBackend::Fused), c10::Error);
+  // Auto falls back to the torch ops for a dtype the kernel does not cover.
+  BOOST_TEST(vr::compute_weights(half.to(torch::kBFloat16), half.to(torch::kBFloat16)).defined());
 }
 
 BOOST_AUTO_TEST_CASE(bad_shapes_are_rejected) {

@@ -2,7 +2,7 @@
 // Emission-absorption compositing along rays (Max 1995; NeRF, Mildenhall et al. 2020, eq. 3).
 // The S samples of a ray lie on the last axis; any leading axes are batch axes.
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 namespace vc3d::rendering {
 
@@ -17,8 +17,15 @@ namespace vc3d::rendering {
 /// @param densities (..., S) densities sigma_i >= 0, finite (1 / scene units)
 /// @return (..., S) weights in [0, 1], summing to at most 1 per ray; differentiable, float or
 ///         double (the inputs' common dtype).
-/// TORCH_CHECKs equal shapes, a floating dtype and at least one axis.
-torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& densities);
+/// TORCH_CHECKs equal shapes, a floating dtype, one device and at least one axis.
+///
+/// Backends: Fused (float32/float64 CPU tensors) runs one pass per ray forward and one reverse
+/// pass backward (dL/dtau_k = g_k T_{k+1} - sum_{i>k} g_i w_i), with no (..., S) temporaries;
+/// it gives first derivatives only. TorchOps builds the formula from torch ops (where, cumsum,
+/// exp, expm1): any device, higher derivatives. Auto picks Fused where it applies.
+enum class WeightsBackend { Auto, Fused, TorchOps };
+torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& densities,
+                              WeightsBackend backend = WeightsBackend::Auto);
 
 /// Weighted sum of per-sample values, L = sum_i w_i v_i (the course's eq. 1).
 /// @param weights (..., S)
