@@ -11,13 +11,19 @@ target_link_libraries(vc3d_tool_support PUBLIC vc3d::common CLI11::CLI11 yaml-cp
 target_compile_definitions(vc3d_tool_support PRIVATE VC3D_DATA_DIR="${VC3D_DATA_DIR}")
 vc3d_set_warnings(vc3d_tool_support)
 
-# vc3d_add_tool(<name> SOURCES ... LIBS ...): an executable in <build>/bin, installed.
+# `cmake --build <build> --target vc3d-tools` builds the libraries and every tool, without the
+# tests and benchmarks (what `make demo` needs).
+add_custom_target(vc3d-tools)
+
+# vc3d_add_tool(<name> SOURCES ... LIBS ...): an executable in <build>/bin, installed, part of
+# vc3d-tools.
 function(vc3d_add_tool name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE vc3d_tool_support ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE VC3D_DATA_DIR="${VC3D_DATA_DIR}")
   vc3d_set_warnings(${name})
+  add_dependencies(vc3d-tools ${name})
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 
