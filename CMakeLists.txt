@@ -40,9 +40,10 @@ function(vc3d_set_warnings target)
 endfunction()
 
 # libtorch headers dominate compile time. Sources include the parts they use (<torch/types.h>
-# for tensors, about 10 s to parse on this class of machine, against 17 s for the umbrella
-# <torch/torch.h>, which no source includes), and targets with several libtorch sources
-# precompile the parts all their sources share once (a source then starts in 2-4 s).
+# for tensors: a file including only it compiles in about 10 s on this class of machine,
+# against 17 s for the umbrella <torch/torch.h>, which no source includes), and targets with
+# several libtorch sources precompile the parts all their sources share once (a source then
+# starts in 2-4 s).
 option(VC3D_PRECOMPILE_TORCH "Precompile the libtorch headers shared by a target's sources" ON)
 # vc3d_precompile_torch(<target> [<header>...]): precompiles <torch/types.h> and the headers given.
 function(vc3d_precompile_torch target)

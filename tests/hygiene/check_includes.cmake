@@ -2,8 +2,8 @@
 # (-DSUFFIX=.in scans *.h.in / *.cpp.in instead: the fixture that shows the check can fail):
 # - public headers (<subsystem>/include) include no CGAL, PCL, VTK or Boost.Test headers, so a
 #   user's translation unit does not pay for them;
-# - no source includes libtorch's umbrella <torch/torch.h> (about 17 s of parsing per translation
-#   unit against 10 s for <torch/types.h>); sources include the parts they use.
+# - no source includes libtorch's umbrella <torch/torch.h> (about 17 s of compiling per
+#   translation unit against 10 s for <torch/types.h>); sources include the parts they use.
 if(NOT SOURCE_DIR)
   message(FATAL_ERROR "check_includes: pass -DSOURCE_DIR=<vc3d checkout>")
 endif()
