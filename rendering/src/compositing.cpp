@@ -34,7 +34,8 @@ scalar_t optical_depth(scalar_t delta, scalar_t sigma) {
 }
 
 // The same formula, one pass per ray: the exclusive sum of optical depths is accumulated in
-// double, so T_i is exact after a huge tau and no (R, S) temporaries are made.
+// double and never formed by subtraction, so T_i stays accurate after a huge tau; no (R, S)
+// temporaries are made.
 template <typename scalar_t>
 void weights_forward_kernel(const scalar_t* deltas, const scalar_t* sigmas, scalar_t* weights,
                             std::int64_t rays, std::int64_t S) {
