@@ -140,8 +140,8 @@ int main(int argc, char** argv) {
         {"naive_loop", naive}};
     const auto reference = naive(sigmas.to(torch::kDouble)).to(torch::kFloat);
     json << "  \"compute_weights\": {\"rays\": " << R << ", \"samples\": " << S << ", \"variants\": [";
-    for (std::size_t v = 0; v < 3; ++v) {
-      const auto& f = variants[v].second;
+    bool first_variant = true;
+    for (const auto& [name, f] : variants) {
       const double forward = best_time(std::max(repeats, 3), [&] {
         torch::NoGradGuard no_grad;
         f(sigmas);
@@ -153,9 +153,10 @@ int main(int argc, char** argv) {
       });
       torch::NoGradGuard no_grad;
       const double diff = (f(sigmas) - reference).abs().max().item<double>();
-      json << (v ? ", " : "") << "{\"name\": \"" << variants[v].first
+      json << (first_variant ? "" : ", ") << "{\"name\": \"" << name
            << "\", \"forward_seconds\": " << forward << ", \"forward_backward_seconds\": " << both
            << ", \"max_abs_diff_vs_double\": " << diff << "}";
+      first_variant = false;
     }
     json << "]},\n";
   }

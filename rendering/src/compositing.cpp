@@ -70,6 +70,8 @@ void weights_backward_kernel(const scalar_t* deltas, const scalar_t* sigmas,
       const scalar_t* s = sigmas + r * S;
       const scalar_t* w = weights + r * S;
       const scalar_t* g = grad_w + r * S;
+      scalar_t* gd = grad_deltas ? grad_deltas + r * S : nullptr;
+      scalar_t* gs = grad_sigmas ? grad_sigmas + r * S : nullptr;
       double depth = 0.0;
       for (std::int64_t i = 0; i < S; ++i) {
         depth += optical_depth(d[i], s[i]);
@@ -80,8 +82,8 @@ void weights_backward_kernel(const scalar_t* deltas, const scalar_t* sigmas,
         const scalar_t grad_tau = static_cast<scalar_t>(g[k] * t_next[k] - suffix);
         suffix += static_cast<double>(g[k]) * w[k];
         const bool open = d[k] > 0;
-        if (grad_sigmas) grad_sigmas[r * S + k] = open ? grad_tau * d[k] : scalar_t(0);
-        if (grad_deltas) grad_deltas[r * S + k] = open ? grad_tau * s[k] : scalar_t(0);
+        if (gs) gs[k] = open ? grad_tau * d[k] : scalar_t(0);
+        if (gd) gd[k] = open ? grad_tau * s[k] : scalar_t(0);
       }
     }
   });
