@@ -1,10 +1,13 @@
 #include "vc3d/common/atomic_file.h"
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <stdexcept>
 #include <string>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace vc3d {
@@ -17,7 +20,28 @@ std::filesystem::path temporary_beside(const std::filesystem::path& path) {
   return path.parent_path() / name;
 }
 
+// fsync of a file or folder by path; throws std::runtime_error naming it when it fails.
+void sync_path(const std::filesystem::path& path, bool folder) {
+  const int fd = ::open(path.c_str(), folder ? (O_RDONLY | O_DIRECTORY) : O_RDONLY);
+  if (fd < 0) {
+    throw std::runtime_error("cannot open '" + path.string() + "' to flush it: " + std::strerror(errno));
+  }
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  // Some file systems cannot fsync a folder (EINVAL); the rename is then as durable as they allow.
+  if (rc != 0 && !(folder && (err == EINVAL || err == EROFS))) {
+    throw std::runtime_error("cannot flush '" + path.string() + "' to disk: " + std::strerror(err));
+  }
+}
+
 }  // namespace
+
+void sync_file(const std::filesystem::path& path) { sync_path(path, false); }
+
+void sync_folder(const std::filesystem::path& folder) {
+  sync_path(folder.empty() ? std::filesystem::path(".") : folder, true);
+}
 
 void write_atomically(const std::filesystem::path& path,
                       const std::function<void(const std::filesystem::path& tmp)>& write) {
@@ -39,12 +63,14 @@ void write_atomically(const std::filesystem::path& path,
     if (!fs::exists(tmp)) {
       throw std::runtime_error("writing '" + path.string() + "' produced no file");
     }
+    sync_file(tmp);  // the bytes reach the disk before the name does
     fs::rename(tmp, path);
   } catch (...) {
     std::error_code ignored;
     fs::remove(tmp, ignored);
     throw;
   }
+  sync_folder(path.parent_path());  // the rename itself reaches the disk
 }
 
 void write_text_atomically(const std::filesystem::path& path, std::string_view contents) {

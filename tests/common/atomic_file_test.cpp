@@ -72,4 +72,18 @@ BOOST_AUTO_TEST_CASE(writer_that_writes_nothing_is_an_error) {
   BOOST_TEST(!fs::exists(dir.path / "x.txt"));
 }
 
+BOOST_AUTO_TEST_CASE(flushes_name_files_and_folders) {
+  TempDir dir;
+  vc3d::write_text_atomically(dir.path / "a.txt", "abc");
+  BOOST_CHECK_NO_THROW(vc3d::sync_file(dir.path / "a.txt"));
+  BOOST_CHECK_NO_THROW(vc3d::sync_folder(dir.path));
+  try {
+    vc3d::sync_file(dir.path / "missing.txt");
+    BOOST_FAIL("expected an error");
+  } catch (const std::runtime_error& e) {
+    BOOST_TEST(std::string(e.what()).find("missing.txt") != std::string::npos);
+  }
+  BOOST_CHECK_THROW(vc3d::sync_folder(dir.path / "no_folder"), std::runtime_error);
+}
+
 BOOST_AUTO_TEST_SUITE_END()
