@@ -27,7 +27,7 @@ function(vc3d_add_test_suite name)
 endfunction()
 
 add_subdirectory(common)
-foreach(subsystem rendering nerf learning geometry tools report consumer hygiene)
+foreach(subsystem rendering nerf learning geometry tools report consumer hygiene python)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${subsystem}/CMakeLists.txt)
     add_subdirectory(${subsystem})
   endif()
