@@ -8,6 +8,7 @@ find_package(nanoflann REQUIRED)
 set(VC3D_GEOMETRY_SOURCES
   src/ply_io.cpp
   src/grid.cpp
+  src/point_bins.cpp
   src/offset_constraints.cpp
   src/mls_implicit.cpp
   src/marching_cubes.cpp

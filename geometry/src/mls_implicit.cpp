@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -14,9 +15,10 @@
 #include "kd_tree.h"
 
 namespace vc3d::geometry {
-namespace {
+namespace detail {
 
-struct Context {
+
+struct MlsContext {
   const OffsetConstraints* c = nullptr;
   Eigen::Index n = 0;            // input points (constraints are 3n)
   std::unique_ptr<detail::KdTree> all;   // over the 3n constraints
@@ -29,6 +31,12 @@ struct Context {
   int min_nb = 1;
   int terms = 1;
 };
+
+}  // namespace detail
+
+namespace {
+
+using Context = detail::MlsContext;
 
 template <int M>
 inline void basis(const Eigen::Vector3d& d, Eigen::Matrix<double, M, 1>& b) {
@@ -259,42 +267,72 @@ Eigen::VectorXd mls_evaluate(const OffsetConstraints& constraints, const Points&
   return out;
 }
 
-SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& grid,
-                             const MlsOptions& options, MlsGridStats* stats) {
+MlsImplicit::MlsImplicit(const OffsetConstraints& constraints, const MlsOptions& options,
+                         double voxel_size)
+    : ctx_(make_context(constraints, options, voxel_size)) {}
+MlsImplicit::~MlsImplicit() = default;
+MlsImplicit::MlsImplicit(MlsImplicit&&) noexcept = default;
+MlsImplicit& MlsImplicit::operator=(MlsImplicit&&) noexcept = default;
+
+double MlsImplicit::radius() const { return ctx_->h; }
+
+double MlsImplicit::outside_value(const Eigen::Vector3d& x) const {
+  return geometry::outside_value(*ctx_, x);
+}
+
+SparseGrid MlsImplicit::evaluate_box(const Grid3& grid, const Eigen::Vector3i& first,
+                                     const Eigen::Vector3i& count, MlsGridStats* stats,
+                                     bool tile_values) const {
   if (grid.cells.minCoeff() < 1 || !(grid.voxel_size > 0))
-    throw std::invalid_argument("mls_implicit_grid: grid has cells (" +
+    throw std::invalid_argument("MlsImplicit::evaluate_box: grid has cells (" +
                                 std::to_string(grid.cells.x()) + ", " + std::to_string(grid.cells.y()) +
                                 ", " + std::to_string(grid.cells.z()) + ") and voxel size " +
                                 std::to_string(grid.voxel_size) + "; expected >= 1 and > 0");
-  const auto ctx = make_context(constraints, options, grid.voxel_size);
+  const Eigen::Vector3i nv_grid = grid.vertices();
+  for (int a = 0; a < 3; ++a)
+    if (first[a] < 0 || count[a] < 1 || first[a] + count[a] > nv_grid[a])
+      throw std::invalid_argument("MlsImplicit::evaluate_box: vertex box [" + std::to_string(first[a]) +
+                                  ", " + std::to_string(first[a] + count[a]) + ") on axis " +
+                                  std::to_string(a) + " is outside the grid's " +
+                                  std::to_string(nv_grid[a]) + " vertices");
+  const Context& c = *ctx_;
+  const MlsOptions& options = c.o;
   SparseGrid out;
   out.grid = grid;
+  out.first = first;
+  out.count = count;
   const int B = options.block_size;
   out.block_size = B;
-  const Eigen::Vector3i nv = grid.vertices();
+  const Eigen::Vector3i nv = count;
   for (int a = 0; a < 3; ++a) out.blocks[a] = (nv[a] + B - 1) / B;
   const std::int64_t nblocks = std::int64_t(out.blocks.x()) * out.blocks.y() * out.blocks.z();
-  out.block_slot.assign(nblocks, options.narrow_band ? -1 : 0);
+  out.block_slot.assign(nblocks, -1);
   out.tile_value.assign(nblocks, 0.0);
+  auto vertex = [&](int a, int local) { return first[a] + local; };
+  auto position = [&](int i, int j, int k) { return grid.position(vertex(0, i), vertex(1, j), vertex(2, k)); };
 
   // Band: blocks whose box (in vertex space) lies within band_voxels of an input point.
   const double band = options.band_voxels * grid.voxel_size;
   std::vector<std::uint8_t> active(nblocks, options.narrow_band ? 0 : 1);
   if (options.narrow_band) {
-    const Points& p = constraints.points;
-    for (Eigen::Index i = 0; i < ctx->n; ++i) {
+    // Zero constraints near the box only (a brick sees the points of its neighbourhood).
+    const Eigen::Vector3d box_lo = grid.position(first.x(), first.y(), first.z()) -
+                                   Eigen::Vector3d::Constant(band);
+    const Eigen::Vector3d box_hi =
+        grid.position(first.x() + nv.x() - 1, first.y() + nv.y() - 1, first.z() + nv.z() - 1) +
+        Eigen::Vector3d::Constant(band);
+    const Points& p = c.c->points;
+    for (Eigen::Index i = 0; i < c.n; ++i) {
+      if ((p.row(i).transpose().array() < box_lo.array()).any() ||
+          (p.row(i).transpose().array() > box_hi.array()).any())
+        continue;  // the band ball misses the box
       int lo[3], hi[3];
-      bool inside = true;
       for (int a = 0; a < 3; ++a) {
-        const double c0 = (p(i, a) + band - grid.origin[a]) / grid.voxel_size;
-        const double c1 = (p(i, a) - band - grid.origin[a]) / grid.voxel_size;
-        if (c0 < 0 || c1 > nv[a] - 1) inside = false;
-        const double u0 = (p(i, a) - band - grid.origin[a]) / grid.voxel_size;
-        const double u1 = (p(i, a) + band - grid.origin[a]) / grid.voxel_size;
+        const double u0 = (p(i, a) - band - grid.origin[a]) / grid.voxel_size - first[a];
+        const double u1 = (p(i, a) + band - grid.origin[a]) / grid.voxel_size - first[a];
         lo[a] = std::max(0, int(std::floor(u0))) / B;
         hi[a] = std::min(nv[a] - 1, int(std::ceil(u1))) / B;
       }
-      if (!inside) continue;  // the support ball misses the grid
       for (int z = lo[2]; z <= hi[2]; ++z)
         for (int y = lo[1]; y <= hi[1]; ++y)
           for (int x = lo[0]; x <= hi[0]; ++x)
@@ -306,16 +344,15 @@ SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& 
     if (active[b]) {
       out.block_slot[b] = static_cast<std::int32_t>(active_list.size());
       active_list.push_back(b);
-    } else {
-      out.block_slot[b] = -1;
     }
   }
   const std::int64_t per_block = std::int64_t(B) * B * B;
   out.values.assign(active_list.size() * per_block, 0.0);
+  out.supported.assign(active_list.size() * per_block, 0);
   std::int64_t outside_count = 0;
   const std::int64_t total = std::int64_t(active_list.size()) * per_block;
   // One kd-tree query per block gathers the constraints within h of any of its vertices.
-  const double block_reach = ctx->h + 0.5 * std::sqrt(3.0) * (B - 1) * grid.voxel_size;
+  const double block_reach = c.h + 0.5 * std::sqrt(3.0) * (B - 1) * grid.voxel_size;
   const bool gather = options.neighbours == MlsNeighbours::radius;
 #pragma omp parallel reduction(+ : outside_count)
   {
@@ -328,22 +365,25 @@ SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& 
       const int bx = int(b % out.blocks.x()), by = int((b / out.blocks.x()) % out.blocks.y()),
                 bz = int(b / (std::int64_t(out.blocks.x()) * out.blocks.y()));
       if (gather) {
-        const Eigen::Vector3d centre = grid.position(bx * B, by * B, bz * B) +
+        const Eigen::Vector3d centre = position(bx * B, by * B, bz * B) +
                                        0.5 * (B - 1) * grid.voxel_size * Eigen::Vector3d::Ones();
-        ctx->all->radius(centre.data(), block_reach, matches);
+        c.all->radius(centre.data(), block_reach, matches);
         candidates.resize(matches.size());
         for (std::size_t t = 0; t < matches.size(); ++t) candidates[t] = matches[t].first;
+        // Index order: the sums run in the same order in every block (and brick) that holds a
+        // vertex, so a vertex's value does not depend on how the grid was cut.
         std::sort(candidates.begin(), candidates.end());
       }
       for (int local = 0; local < per_block; ++local) {
         const std::int64_t t = a * per_block + local;
         const int i = bx * B + local % B, j = by * B + (local / B) % B, k = bz * B + local / (B * B);
         if (i >= nv.x() || j >= nv.y() || k >= nv.z()) {
-          out.values[t] = ctx->outside;  // past the grid's last vertex: never read by meshers
+          out.values[t] = c.outside;  // past the box's last vertex: never read
           continue;
         }
         bool outside;
-        out.values[t] = evaluate_one(*ctx, grid.position(i, j, k), s, outside, gather ? &candidates : nullptr);
+        out.values[t] = evaluate_one(c, position(i, j, k), s, outside, gather ? &candidates : nullptr);
+        out.supported[t] = outside ? 0 : 1;
         outside_count += outside ? 1 : 0;
       }
     }
@@ -352,20 +392,36 @@ SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& 
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::int64_t b = 0; b < nblocks; ++b) {
     if (out.block_slot[b] >= 0) continue;
+    if (!tile_values) {
+      out.tile_value[b] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
     const int bx = int(b % out.blocks.x()), by = int((b / out.blocks.x()) % out.blocks.y()),
               bz = int(b / (std::int64_t(out.blocks.x()) * out.blocks.y()));
-    const Eigen::Vector3d centre = grid.position(bx * B, by * B, bz * B) +
+    const Eigen::Vector3d centre = position(bx * B, by * B, bz * B) +
                                    0.5 * (B - 1) * grid.voxel_size * Eigen::Vector3d::Ones();
-    out.tile_value[b] = outside_value(*ctx, centre);
+    out.tile_value[b] = geometry::outside_value(c, centre);
   }
   if (stats) {
-    stats->radius = options.neighbours == MlsNeighbours::radius ? ctx->h : 0.0;
-    stats->active_blocks = static_cast<std::int64_t>(active_list.size());
-    stats->total_blocks = nblocks;
-    stats->evaluated_vertices = total;
-    stats->outside_vertices = outside_count;
+    stats->radius = options.neighbours == MlsNeighbours::radius ? c.h : 0.0;
+    stats->active_blocks += static_cast<std::int64_t>(active_list.size());
+    stats->total_blocks += nblocks;
+    stats->evaluated_vertices += total;
+    stats->outside_vertices += outside_count;
   }
   return out;
+}
+
+SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& grid,
+                             const MlsOptions& options, MlsGridStats* stats) {
+  if (grid.cells.minCoeff() < 1 || !(grid.voxel_size > 0))
+    throw std::invalid_argument("mls_implicit_grid: grid has cells (" +
+                                std::to_string(grid.cells.x()) + ", " + std::to_string(grid.cells.y()) +
+                                ", " + std::to_string(grid.cells.z()) + ") and voxel size " +
+                                std::to_string(grid.voxel_size) + "; expected >= 1 and > 0");
+  if (stats) *stats = MlsGridStats{};
+  const MlsImplicit mls(constraints, options, grid.voxel_size);
+  return mls.evaluate_box(grid, Eigen::Vector3i::Zero(), grid.vertices(), stats);
 }
 
 }  // namespace vc3d::geometry

@@ -1,8 +1,10 @@
 #include "vc3d/geometry/offset_constraints.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "kd_tree.h"
 
@@ -16,24 +18,32 @@ double bounding_box_diagonal(const Points& points) {
 double mean_point_spacing(const Points& points) {
   if (points.rows() < 2) return 0.0;
   const detail::KdTree tree(points);
-  double sum = 0;
-  int counted = 0;
-#pragma omp parallel for reduction(+ : sum, counted) schedule(static)
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+  // Per-point distances, then one sum in point order: the same mean for any thread count.
+  std::vector<double> nearest(std::size_t(points.rows()), 0.0);
+#pragma omp parallel
+  {
     std::vector<std::size_t> idx;
     std::vector<double> d2;
-    const double q[3] = {points(i, 0), points(i, 1), points(i, 2)};
-    // Skip duplicates: take the first neighbour at a positive distance among the 8 nearest.
-    tree.knn(q, 8, idx, d2);
-    for (double d : d2) {
-      if (d > 0) {
-        sum += std::sqrt(d);
-        ++counted;
-        break;
+#pragma omp for schedule(static)
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      const double q[3] = {points(i, 0), points(i, 1), points(i, 2)};
+      // Skip duplicates: the first neighbour at a positive distance among the 8 nearest.
+      tree.knn(q, 8, idx, d2);
+      for (double d : d2) {
+        if (d > 0) {
+          nearest[std::size_t(i)] = std::sqrt(d);
+          break;
+        }
       }
     }
   }
-  return counted > 0 ? sum / counted : 0.0;
+  double sum = 0;
+  std::int64_t counted = 0;
+  for (double d : nearest) {
+    sum += d;
+    counted += d > 0 ? 1 : 0;
+  }
+  return counted > 0 ? sum / double(counted) : 0.0;
 }
 
 OffsetConstraints make_offset_constraints(const PointCloud& cloud,
@@ -71,18 +81,36 @@ OffsetConstraints make_offset_constraints(const PointCloud& cloud,
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::RowVector3d p = cloud.points.row(i);
     const Eigen::RowVector3d nrm = cloud.normals.row(i);
+    // eps = eps0 2^-h for the smallest h at which p_i is a nearest input point of both offsets.
+    // A point p_j beats p_i at q = p_i + s eps n (s = +-1) exactly when
+    // |p_i - p_j|^2 < 2 s eps n . (p_j - p_i), i.e. when eps exceeds the bound
+    // |p_i - p_j|^2 / (2 s n . (p_j - p_i)); every larger eps fails too. So when the nearest
+    // point of an offset is another point, h jumps straight to the first eps below its bound:
+    // the same eps as halving one step at a time, with a query per distinct violator instead
+    // of one per halving (O(N log N) in all, whatever the density).
     double eps = eps0;
-    for (int h = 0; h <= options.max_halvings; ++h) {
-      bool ok = true;
+    int h = 0;
+    while (h < options.max_halvings) {
+      double bound = std::numeric_limits<double>::infinity();
+      bool violated = false;
       for (double side : {1.0, -1.0}) {
         const Eigen::RowVector3d q = p + side * eps * nrm;
         const auto [j, d2] = tree.nearest(q.data());
         // p_i must be a nearest point: no input point strictly closer than p_i (ties allowed).
         const double own2 = (q - p).squaredNorm();
-        if (j != i && d2 < own2 * (1.0 - 1e-12)) ok = false;
+        if (j == i || !(d2 < own2 * (1.0 - 1e-12))) continue;
+        const Eigen::RowVector3d to_j = cloud.points.row(j) - p;
+        const double along = side * nrm.dot(to_j);
+        violated = true;
+        // (along <= 0 only by rounding: then halve once, as one step at a time would.)
+        bound = std::min(bound, along > 0 ? to_j.squaredNorm() / (2.0 * along) : 0.5 * eps);
       }
-      if (ok || h == options.max_halvings) break;
-      eps *= 0.5;
+      if (!violated) break;  // both offsets valid
+      // Halve at least once, then as long as the violator's bound says.
+      do {
+        eps *= 0.5;
+        ++h;
+      } while (h < options.max_halvings && eps > bound);
     }
     out.epsilon(i) = eps;
     out.points.row(i) = p;

@@ -367,6 +367,203 @@ PointCloud read_ply_points(const fs::path& path, const PlyReadOptions& options) 
   return out;
 }
 
+struct PlyPointStream::State {
+  fs::path path;
+  PlyReadOptions options;
+  std::int64_t size = 0, next = 0;
+  bool normals = false, colours = false;
+  // Streamed decoding.
+  bool streamed = false;
+  std::ifstream in;
+  std::uint64_t data_start = 0;
+  int row_bytes = 0;
+  bool big_endian = false;
+  struct Field {
+    int offset = -1;
+    int size = 0;
+    char kind = 'f';  // f float, i signed, u unsigned
+  };
+  Field fields[9];  // x y z nx ny nz red green blue
+  // Whole-file fallback.
+  PointCloud whole;
+
+  double decode(const char* p, int f) const {
+    const auto& field = fields[f];
+    unsigned char b[8];
+    std::memcpy(b, p + field.offset, std::size_t(field.size));
+    if (big_endian) std::reverse(b, b + field.size);
+    switch (field.kind) {
+      case 'f':
+        if (field.size == 4) {
+          float v;
+          std::memcpy(&v, b, 4);
+          return v;
+        } else {
+          double v;
+          std::memcpy(&v, b, 8);
+          return v;
+        }
+      case 'i':
+        switch (field.size) {
+          case 1: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
+          case 2: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
+          default: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
+        }
+      default:
+        switch (field.size) {
+          case 1: { std::uint8_t v; std::memcpy(&v, b, 1); return v; }
+          case 2: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
+          default: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
+        }
+    }
+  }
+};
+
+namespace {
+
+// The kind of a PLY scalar type name (sizes come from type_size).
+char type_kind(const std::string& type) {
+  if (type == "float" || type == "double" || type == "float32" || type == "float64") return 'f';
+  if (type == "char" || type == "short" || type == "int" || type == "int8" || type == "int16" ||
+      type == "int32")
+    return 'i';
+  return 'u';
+}
+
+// Property type names of the vertex element (inspect_header keeps sizes only).
+std::vector<std::string> vertex_property_types(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::vector<std::string> types;
+  bool in_vertex = false;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream words(line);
+    std::string keyword;
+    words >> keyword;
+    if (keyword == "element") {
+      std::string name;
+      words >> name;
+      in_vertex = name == "vertex";
+    } else if (keyword == "property" && in_vertex) {
+      std::string type;
+      words >> type;
+      types.push_back(type);
+    } else if (keyword == "end_header") {
+      break;
+    }
+  }
+  return types;
+}
+
+}  // namespace
+
+PlyPointStream::PlyPointStream(const fs::path& path, const PlyReadOptions& options)
+    : state_(std::make_unique<State>()) {
+  State& s = *state_;
+  s.path = path;
+  s.options = options;
+  const PlyHeader header = inspect_header(path);
+  const PlyElement* vertex = find_element(header, "vertex");
+  if (!vertex || !has_property(*vertex, "x") || !has_property(*vertex, "y") || !has_property(*vertex, "z"))
+    throw std::runtime_error("PLY file " + path.string() + " has no vertex element with x, y and z properties");
+  s.normals = has_property(*vertex, "nx") && has_property(*vertex, "ny") && has_property(*vertex, "nz");
+  s.colours = has_property(*vertex, "red") && has_property(*vertex, "green") && has_property(*vertex, "blue");
+  if (options.require_normals && !s.normals)
+    throw std::invalid_argument("PLY file " + path.string() +
+                                " has no normals (nx, ny, nz); this input needs oriented points");
+  s.size = std::int64_t(vertex->count);
+  bool scalar = true;
+  for (const auto& p : vertex->properties) scalar = scalar && p.count_size == 0;
+  s.streamed = header.format != "ascii" && &header.elements.front() == vertex && scalar;
+  if (!s.streamed) {
+    s.whole = read_ply_points(path, options);
+    return;
+  }
+  s.big_endian = header.format == "binary_big_endian";
+  const std::vector<std::string> types = vertex_property_types(path);
+  const char* names[9] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
+  int offset = 0;
+  for (std::size_t t = 0; t < vertex->properties.size(); ++t) {
+    const auto& p = vertex->properties[t];
+    for (int f = 0; f < 9; ++f)
+      if (p.name == names[f]) s.fields[f] = {offset, p.size, t < types.size() ? type_kind(types[t]) : 'f'};
+    offset += p.size;
+  }
+  s.row_bytes = offset;
+  s.data_start = header.header_bytes;
+  s.in.open(path, std::ios::binary);
+  if (!s.in) throw std::runtime_error("cannot open PLY file " + path.string());
+}
+
+PlyPointStream::~PlyPointStream() = default;
+PlyPointStream::PlyPointStream(PlyPointStream&&) noexcept = default;
+PlyPointStream& PlyPointStream::operator=(PlyPointStream&&) noexcept = default;
+
+std::int64_t PlyPointStream::size() const { return state_->size; }
+bool PlyPointStream::has_normals() const { return state_->normals; }
+bool PlyPointStream::has_colours() const { return state_->colours; }
+bool PlyPointStream::streamed() const { return state_->streamed; }
+
+void PlyPointStream::seek(std::int64_t first) {
+  if (first < 0 || first > state_->size)
+    throw std::out_of_range("PlyPointStream::seek: vertex " + std::to_string(first) + " is outside [0, " +
+                            std::to_string(state_->size) + "]");
+  state_->next = first;
+}
+
+PointCloud PlyPointStream::read(std::int64_t max_points) {
+  State& s = *state_;
+  const std::int64_t first = s.next;
+  const std::int64_t n = std::max<std::int64_t>(0, std::min(max_points, s.size - first));
+  s.next = first + n;
+  PointCloud out;
+  if (!s.streamed) {
+    out.points = s.whole.points.middleRows(first, n);
+    if (s.whole.has_normals()) out.normals = s.whole.normals.middleRows(first, n);
+    if (s.whole.has_colours()) out.colours = s.whole.colours.middleRows(first, n);
+    return out;
+  }
+  std::vector<char> bytes(std::size_t(n) * std::size_t(s.row_bytes));
+  s.in.clear();
+  s.in.seekg(std::streamoff(s.data_start + std::uint64_t(first) * std::uint64_t(s.row_bytes)));
+  s.in.read(bytes.data(), std::streamsize(bytes.size()));
+  if (s.in.gcount() != std::streamsize(bytes.size()))
+    throw std::runtime_error("PLY file " + s.path.string() + " is truncated at vertex " + std::to_string(first));
+  out.points.resize(n, 3);
+  if (s.normals) out.normals.resize(n, 3);
+  if (s.colours) out.colours.resize(n, 3);
+  for (std::int64_t r = 0; r < n; ++r) {
+    const char* row = bytes.data() + std::size_t(r) * std::size_t(s.row_bytes);
+    for (int a = 0; a < 3; ++a) {
+      out.points(r, a) = s.decode(row, a);
+      if (s.normals) out.normals(r, a) = s.decode(row, 3 + a);
+      if (s.colours) out.colours(r, a) = s.decode(row, 6 + a) / 255.0;
+    }
+  }
+  // The same checks as read_ply_points, naming the vertex by its index in the file.
+  for (std::int64_t r = 0; r < n; ++r) {
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(out.points(r, a)))
+        throw std::invalid_argument("PLY file " + s.path.string() + ": position of vertex " +
+                                    std::to_string(first + r) + " is not finite (" +
+                                    std::to_string(out.points(r, a)) + "); expected finite values");
+      if (s.normals && !std::isfinite(out.normals(r, a)))
+        throw std::invalid_argument("PLY file " + s.path.string() + ": normal of vertex " +
+                                    std::to_string(first + r) + " is not finite (" +
+                                    std::to_string(out.normals(r, a)) + "); expected finite values");
+    }
+    if (s.normals && s.options.normalise_normals) {
+      const double len = out.normals.row(r).norm();
+      if (!(len > 0))
+        throw std::invalid_argument("PLY file " + s.path.string() + ": normal of vertex " +
+                                    std::to_string(first + r) + " has zero length; expected non-zero");
+      out.normals.row(r) /= len;
+    }
+  }
+  return out;
+}
+
 TriangleMesh read_ply_mesh(const fs::path& path) {
   const PlyHeader header = inspect_header(path);
   const PlyElement* face = find_element(header, "face");

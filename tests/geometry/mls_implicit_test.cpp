@@ -204,7 +204,11 @@ BOOST_AUTO_TEST_CASE(cube_sharp_edges) {
   for (int degree : {1, 2}) {
     MlsOptions o;
     o.degree = degree;
-    const TriangleMesh mesh = marching_cubes(mls_implicit_grid(c, grid, o));
+    // Tiles and sign-only values meshed too: they close the corners where the random sampling
+    // leaves too few constraints.
+    MarchingCubesOptions mc;
+    mc.mesh_tiles = true;
+    const TriangleMesh mesh = marching_cubes(mls_implicit_grid(c, grid, o), mc);
     double worst = 0, mean = 0;
     for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) {
       const double d = box_distance(mesh.vertices.row(v).transpose(), lo, hi);

@@ -134,12 +134,20 @@ BOOST_AUTO_TEST_CASE(trim_removes_surface_away_from_the_data) {
   }
   ReconstructOptions o;
   o.resolution = 40;
+  o.trim_factor = 0;
+  o.marching_cubes.mesh_tiles = true;  // the sign rule closes the hemisphere
   const Reconstruction closed = reconstruct(half, o);
-  o.trim_factor = 3;
+  ReconstructOptions d;
+  d.resolution = 40;
+  const Reconstruction defaults = reconstruct(half, d);
+  o.trim_factor = 1.5;
   const Reconstruction trimmed = reconstruct(half, o);
   BOOST_TEST(trimmed.mesh.faces.rows() < closed.mesh.faces.rows());
   BOOST_TEST(count_boundary_edges(trimmed.mesh) > 0);
-  const double limit = 3 * mean_point_spacing(half.points);
+  // The defaults (no tiles meshed, trimmed) leave the hemisphere open too.
+  BOOST_TEST(defaults.mesh.faces.rows() < closed.mesh.faces.rows());
+  BOOST_TEST(count_boundary_edges(defaults.mesh) > 0);
+  const double limit = 1.5 * std::max(mean_point_spacing(half.points), trimmed.grid.voxel_size);
   for (Eigen::Index f = 0; f < trimmed.mesh.faces.rows(); ++f) {
     const Eigen::RowVector3d c = (trimmed.mesh.vertices.row(trimmed.mesh.faces(f, 0)) +
                                   trimmed.mesh.vertices.row(trimmed.mesh.faces(f, 1)) +
@@ -204,7 +212,11 @@ BOOST_AUTO_TEST_CASE(bunny_degree_1_resolution_128_beats_cgal_poisson) {
   BOOST_TEST(mls.total_seconds < 10.0);
   BOOST_TEST(qm.chamfer < qp.chamfer);
   BOOST_TEST(qm.fscore >= qp.fscore - 0.005);
-  BOOST_TEST(count_boundary_edges(mls.mesh) == 0);
+  // Untrimmed and with tiles meshed, the sign rule closes the scan's holes.
+  o.method = SurfaceMethod::mls;
+  o.trim_factor = 0;
+  o.marching_cubes.mesh_tiles = true;
+  BOOST_TEST(count_boundary_edges(reconstruct(cloud, o).mesh) == 0);
 }
 
 BOOST_AUTO_TEST_SUITE_END()

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <boost/test/unit_test.hpp>
+#include <nlohmann/json.hpp>
 
 #include "test_util.h"
 #include "vc3d/geometry/ply_io.h"
@@ -53,7 +54,11 @@ BOOST_AUTO_TEST_CASE(writes_every_output) {
                           "\"hausdorff\"", "\"fscore\"", "\"normal_consistency\""})
     BOOST_TEST(metrics.find(key) != std::string::npos, key);
   const PointCloud constraints = read_ply_points(dir / "out/constraints.ply");
-  BOOST_TEST(constraints.points.rows() == 3 * 3000);
+  // Three constraints per point MLS used: the 3000 samples, or their per-cell representatives.
+  const auto mls_points = nlohmann::json::parse(metrics).at("mls_points").get<Eigen::Index>();
+  BOOST_TEST(mls_points <= 3000);
+  BOOST_TEST(mls_points > 300);
+  BOOST_TEST(constraints.points.rows() == 3 * mls_points);
   BOOST_TEST(constraints.has_colours());
   const TriangleMesh mesh = read_ply_mesh(dir / "out/mesh.ply");
   BOOST_TEST(mesh.faces.rows() > 500);

@@ -13,9 +13,13 @@ int main(int argc, char** argv) {
   vc3d::tools::add_common_options(app, opts, /*config_required=*/false, /*output_required=*/true);
   std::string input, reference, method = "mls", mesher = "marching-cubes";
   int degree = 1, resolution = 128;
-  app.add_option("--input", input, "Point cloud PLY (default: the shipped bunny)");
+  app.add_option("--input", input,
+                 "Point cloud PLY, ASCII or binary, any size (binary files are streamed); default: "
+                 "the shipped bunny");
   app.add_option("--degree", degree, "MLS polynomial degree: 0, 1 or 2")->check(CLI::Range(0, 2));
-  app.add_option("--resolution", resolution, "Voxels along the grid's longest side")->check(CLI::Range(2, 512));
+  app.add_option("--resolution", resolution,
+                 "Voxels along the grid's longest side (MLS runs in bricks: memory grows with the "
+                 "surface, not with resolution^3)")->check(CLI::Range(2, 4096));
   app.add_option("--method", method, "mls | cgal-poisson | pcl-poisson | pcl-greedy | pcl-mls-greedy");
   app.add_option("--mesher", mesher, "marching-cubes | cgal (MLS only)");
   app.add_option("--reference", reference, "Reference mesh PLY for the quality metrics");
@@ -39,13 +43,15 @@ int main(int argc, char** argv) {
     vc3d::tools::write_resolved_config(opts, config);
 
     const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
-    const g::PointCloud cloud = g::read_ply_points(in);
     std::optional<g::TriangleMesh> ref;
     if (!reference.empty()) ref = g::read_ply_mesh(reference);
-    std::cerr << "vc3d-reconstruct: " << cloud.points.rows() << " points from " << in << ", method "
-              << method << ", " << threads << " threads\n";
-    const auto out = vc3d::tools::surface::run_and_write(cloud, options, ref ? &*ref : nullptr, quality,
-                                                         opts.output_dir, image_size);
+    const g::PlyPointStream header(in);  // checks the file before any work
+    std::cerr << "vc3d-reconstruct: " << header.size() << " points in " << in << ", method " << method
+              << ", " << threads << " threads\n";
+    const auto out = vc3d::tools::surface::run_and_write_file(in, options, ref ? &*ref : nullptr, quality,
+                                                              opts.output_dir, image_size, "vc3d-reconstruct");
+    if (out.reconstruction.normals_flipped)
+      std::cerr << "vc3d-reconstruct: warning: the input's normals pointed inwards overall; all were flipped\n";
     std::cerr << "vc3d-reconstruct: " << out.reconstruction.mesh.faces.rows() << " triangles in "
               << out.reconstruction.total_seconds << " s";
     if (out.quality) std::cerr << ", Chamfer " << out.quality->chamfer << " (" << out.quality->chamfer_rel

@@ -1,5 +1,10 @@
 #include "surface_run.h"
 
+#include <sys/resource.h>
+
+#include <memory>
+
+#include "progress.h"
 #include "surface_render.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/geometry/ply_io.h"
@@ -26,13 +31,46 @@ void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
   write_text_atomically(path, json.dump(2) + "\n");
 }
 
+std::int64_t peak_rss_bytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return std::int64_t(usage.ru_maxrss) * 1024;
+}
+
 RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::ReconstructOptions& options,
                          const geometry::TriangleMesh* reference,
                          const geometry::MeshQualityOptions& quality_options,
                          const std::filesystem::path& out_dir, int image_size) {
+  return write_outputs(geometry::reconstruct(cloud, options), &cloud, options, reference, quality_options,
+                       out_dir, image_size);
+}
+
+RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
+                              const geometry::TriangleMesh* reference,
+                              const geometry::MeshQualityOptions& quality_options,
+                              const std::filesystem::path& out_dir, int image_size, const std::string& label) {
+  std::unique_ptr<Progress> bar;
+  std::string stage;
+  const auto progress = [&](const std::string& name, std::int64_t done, std::int64_t total) {
+    if (name != stage) {
+      if (bar) bar->finish();
+      stage = name;
+      bar = std::make_unique<Progress>(label + ": " + name, std::size_t(total));
+    }
+    bar->update(std::size_t(done));
+  };
+  geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress);
+  if (bar) bar->finish();
+  return write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size);
+}
+
+RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry::PointCloud* cloud,
+                         const geometry::ReconstructOptions& options, const geometry::TriangleMesh* reference,
+                         const geometry::MeshQualityOptions& quality_options,
+                         const std::filesystem::path& out_dir, int image_size) {
   namespace g = geometry;
   RunOutputs out;
-  out.reconstruction = g::reconstruct(cloud, options);
+  out.reconstruction = std::move(reconstruction);
   const g::Reconstruction& r = out.reconstruction;
   if (r.mesh.faces.rows() == 0) throw std::runtime_error("the reconstruction has no triangles");
   std::filesystem::create_directories(out_dir);
@@ -40,23 +78,29 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
 
   // Constraints (for reference methods too, so every run shows its input the same way).
   g::OffsetConstraints constraints = r.constraints;
-  if (constraints.points.rows() == 0) {
-    g::PointCloud oriented = cloud;
-    if (!oriented.has_normals()) oriented.normals = g::estimate_normals(cloud.points, options.normals);
+  if (constraints.points.rows() == 0 && cloud) {
+    g::PointCloud oriented = *cloud;
+    if (!oriented.has_normals()) oriented.normals = g::estimate_normals(cloud->points, options.normals);
     constraints = g::make_offset_constraints(oriented, options.constraints);
   }
-  g::PointCloud coloured;
-  coloured.points = constraints.points;
-  coloured.colours.resize(constraints.points.rows(), 3);
-  const double scale = std::max(constraints.values.cwiseAbs().maxCoeff(), 1e-300);
-  for (Eigen::Index i = 0; i < constraints.points.rows(); ++i)
-    coloured.colours.row(i) = diverging_colour(constraints.values(i) / scale).transpose();
-  g::write_ply_points(out_dir / "constraints.ply", coloured);
-
-  const View view = frame(cloud.points, image_size);
-  cv::Mat cimg = render_values(constraints.points, constraints.values, view);
-  label(cimg, "constraints: blue -eps, grey 0, red +eps");
-  write_png(out_dir / "constraints.png", cimg);
+  const g::Points& framed = constraints.points.rows() > 0 ? constraints.points : r.mesh.vertices;
+  if (constraints.points.rows() > 0) {
+    g::PointCloud coloured;
+    coloured.points = constraints.points;
+    coloured.colours.resize(constraints.points.rows(), 3);
+    const double scale = std::max(constraints.values.cwiseAbs().maxCoeff(), 1e-300);
+    for (Eigen::Index i = 0; i < constraints.points.rows(); ++i)
+      coloured.colours.row(i) = diverging_colour(constraints.values(i) / scale).transpose();
+    g::PlyWriteOptions compact;
+    compact.float32 = true;
+    g::write_ply_points(out_dir / "constraints.ply", coloured, compact);
+  }
+  const View view = frame(framed, image_size);
+  if (constraints.points.rows() > 0) {
+    cv::Mat cimg = render_values(constraints.points, constraints.values, view);
+    label(cimg, "constraints: blue -eps, grey 0, red +eps");
+    write_png(out_dir / "constraints.png", cimg);
+  }
   cv::Mat mimg = render_mesh(r.mesh, view);
   std::string title = g::to_string(options.method);
   if (options.method == g::SurfaceMethod::mls)
@@ -67,8 +111,9 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
 
   nlohmann::json m;
   m["method"] = g::to_string(options.method);
-  m["input_points"] = cloud.points.rows();
+  m["input_points"] = r.input_points;
   m["normals_estimated"] = r.normals_estimated;
+  m["normals_flipped"] = r.normals_flipped;
   m["triangles"] = r.mesh.faces.rows();
   m["vertices"] = r.mesh.vertices.rows();
   m["boundary_edges"] = g::count_boundary_edges(r.mesh);
@@ -81,6 +126,10 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
                         {"total", r.grid.voxel_count()}};
     m["grid_origin"] = {r.grid.origin.x(), r.grid.origin.y(), r.grid.origin.z()};
     m["support_radius"] = r.mls_stats.radius;
+    m["mls_points"] = r.mls_points;
+    m["binned"] = r.binned;
+    m["bricks"] = {{"cells", options.brick_cells}, {"with_band", r.bricks}};
+    m["trim_factor"] = options.trim_factor;
     m["narrow_band"] = {{"active_blocks", r.mls_stats.active_blocks},
                         {"total_blocks", r.mls_stats.total_blocks},
                         {"evaluated_vertices", r.mls_stats.evaluated_vertices},
@@ -94,6 +143,8 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
   for (const auto& s : r.stages) stages[s.name] = s.seconds;
   m["time_s"] = stages;
   m["total_time_s"] = r.total_seconds;
+  m["ranks"] = 1;
+  m["peak_rss_bytes"] = peak_rss_bytes();
   if (reference) {
     out.quality = g::mesh_quality(r.mesh, *reference, quality_options);
     m["quality"] = to_json(*out.quality);

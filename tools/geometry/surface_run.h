@@ -26,6 +26,23 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
                          const geometry::MeshQualityOptions& quality_options,
                          const std::filesystem::path& out_dir, int image_size);
 
+/// The same from a PLY file, streamed for MLS (geometry::reconstruct_file), with progress lines
+/// on stderr prefixed by `label`.
+RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
+                              const geometry::TriangleMesh* reference,
+                              const geometry::MeshQualityOptions& quality_options,
+                              const std::filesystem::path& out_dir, int image_size, const std::string& label);
+
+/// Writes the outputs of a finished reconstruction (mesh.ply, constraints, pictures, metrics.json)
+/// and returns them; `cloud` (may be null) gives reference methods their constraints picture.
+RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry::PointCloud* cloud,
+                         const geometry::ReconstructOptions& options, const geometry::TriangleMesh* reference,
+                         const geometry::MeshQualityOptions& quality_options,
+                         const std::filesystem::path& out_dir, int image_size);
+
+/// Peak resident memory of this process so far (bytes; getrusage).
+std::int64_t peak_rss_bytes();
+
 /// JSON object of a MeshQuality.
 nlohmann::json to_json(const geometry::MeshQuality& q);
 

@@ -3,6 +3,7 @@
 #include "vc3d/geometry/types.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/geometry/grid.h"
+#include "vc3d/geometry/point_bins.h"
 #include "vc3d/geometry/offset_constraints.h"
 #include "vc3d/geometry/mls_implicit.h"
 #include "vc3d/geometry/marching_cubes.h"

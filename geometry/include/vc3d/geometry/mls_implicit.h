@@ -2,6 +2,8 @@
 // Moving least squares (MLS) implicit function from offset constraints (course Problem 3-2;
 // Shen, O'Brien and Shewchuk 2004; Levin 1998), evaluated on a narrow band of a regular grid.
 
+#include <memory>
+
 #include "vc3d/geometry/grid.h"
 #include "vc3d/geometry/offset_constraints.h"
 
@@ -65,10 +67,46 @@ struct MlsGridStats {
   std::int64_t outside_vertices = 0; ///< evaluated vertices that got the outside value
 };
 
+namespace detail {
+struct MlsContext;
+}
+
+/// The MLS implicit function of a set of constraints, set up once (kd-trees over the constraints,
+/// the support radius) and evaluated on any number of boxes of a grid: the bricks of a large grid,
+/// or the whole grid at once. A vertex's value depends only on its position and the constraints
+/// (sums run in constraint order), so bricks that share vertices give them identical values.
+class MlsImplicit {
+ public:
+  /// `constraints` must outlive the object. `voxel_size` only matters for the automatic radius.
+  /// Throws as mls_evaluate.
+  MlsImplicit(const OffsetConstraints& constraints, const MlsOptions& options, double voxel_size);
+  ~MlsImplicit();
+  MlsImplicit(MlsImplicit&&) noexcept;
+  MlsImplicit& operator=(MlsImplicit&&) noexcept;
+
+  /// Support radius in use (radius mode).
+  double radius() const;
+
+  /// The sign-only outside value at x (see mls_evaluate).
+  double outside_value(const Eigen::Vector3d& x) const;
+
+  /// MLS on the vertices first + [0, count) (global indices of `grid`) as a SparseGrid holding
+  /// that box; the narrow band, tiles and support flags as for mls_implicit_grid. `stats`, when
+  /// given, is added to (not reset). Without `tile_values` the tiles hold NaN instead of the
+  /// outside value (a k-nearest query each), for callers that mesh supported cells only.
+  /// Throws std::invalid_argument for a box outside the grid.
+  SparseGrid evaluate_box(const Grid3& grid, const Eigen::Vector3i& first, const Eigen::Vector3i& count,
+                          MlsGridStats* stats = nullptr, bool tile_values = true) const;
+
+ private:
+  std::unique_ptr<detail::MlsContext> ctx_;
+};
+
 /// MLS on the vertices of `grid`. With options.narrow_band, only the blocks whose box lies
 /// within band_voxels x voxel_size of an input point (a zero constraint) are evaluated, which
 /// covers every cell the zero set crosses; the others become tiles holding the outside value of
-/// their centre. Without it every block is evaluated.
+/// their centre. Without it every block is evaluated. Vertices with fewer than min_neighbours
+/// constraints hold the outside value and are marked unsupported (SparseGrid::supported).
 /// Throws as mls_evaluate.
 SparseGrid mls_implicit_grid(const OffsetConstraints& constraints, const Grid3& grid,
                              const MlsOptions& options, MlsGridStats* stats = nullptr);

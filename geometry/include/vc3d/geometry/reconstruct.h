@@ -3,6 +3,8 @@
 // CGAL's mesher) or a reference method, with normals estimated when the input has none, and the
 // time of every stage.
 
+#include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -10,6 +12,7 @@
 #include "vc3d/geometry/marching_cubes.h"
 #include "vc3d/geometry/mls_implicit.h"
 #include "vc3d/geometry/normals.h"
+#include "vc3d/geometry/point_bins.h"
 #include "vc3d/geometry/reference_reconstruction.h"
 
 namespace vc3d::geometry {
@@ -34,9 +37,22 @@ struct ReconstructOptions {
   MlsOptions mls;                             // MLS fit
   MarchingCubesOptions marching_cubes;        // mesher options
   CgalMesherOptions cgal_mesher;
-  double trim_factor = 0.0;                   // MLS: drop triangles whose centroid is farther than
-                                              // trim_factor x mean point spacing from every input
-                                              // point (0: keep all; the surface then closes holes)
+  double trim_factor = 3.0;                   // MLS: drop triangles whose centroid is farther than
+                                              // trim_factor x max(mean point spacing, voxel) from
+                                              // every input point (0: keep all; holes in the
+                                              // data then close where the band spans them)
+  int brick_cells = 128;                      // MLS: the grid is evaluated and meshed in bricks of
+                                              // this many cells per axis (memory: one brick)
+  double bin_voxels = 1.0;                    // MLS: when points are denser than the grid (on
+                                              // average >= bin_min_points per cell of this side
+                                              // in voxels), each cell's points become one
+                                              // representative (mean position and normal); 0: off
+  double bin_min_points = 2.0;                // ... the mean occupancy that switches binning on
+  int outlier_neighbours = 4;                 // MLS: points with fewer other points than this within
+                                              // the support radius are dropped as outliers (an
+                                              // isolated point cannot support a fit); 0: keep all
+  bool flip_inward_normals = true;            // flip every normal when they point inwards overall
+                                              // (sum of (p - c) . n < 0, c the bbox centre)
   ReferenceOptions reference;                 // reference methods
   NormalEstimationOptions normals;            // used only when the input has no normals
 };
@@ -54,12 +70,66 @@ struct Reconstruction {
   Grid3 grid;                     ///< MLS only
   MlsGridStats mls_stats;         ///< MLS only
   bool normals_estimated = false; ///< the input had no normals
+  bool normals_flipped = false;   ///< the input's normals pointed inwards and were flipped
+  std::int64_t input_points = 0;  ///< points read
+  std::int64_t mls_points = 0;    ///< points MLS used (representatives when binned)
+  bool binned = false;            ///< MLS used per-cell representatives
+  std::int64_t bricks = 0;        ///< MLS bricks that held part of the narrow band
+  std::int64_t outliers = 0;      ///< MLS points dropped as outliers
   std::vector<StageTime> stages;  ///< in order
   double total_seconds = 0;       ///< sum of the stages
 };
 
+/// Progress of a long stage: `done` of `total` units (points, bricks) finished.
+using ReconstructProgress = std::function<void(const std::string& stage, std::int64_t done, std::int64_t total)>;
+
 /// Reconstructs a surface from `cloud` (normals are estimated and oriented when it has none).
+/// MLS runs in bricks of options.brick_cells: its memory is the constraints, one brick and the
+/// mesh, never the dense grid.
 /// Throws std::invalid_argument for bad input or options, std::runtime_error when a stage fails.
-Reconstruction reconstruct(const PointCloud& cloud, const ReconstructOptions& options = {});
+Reconstruction reconstruct(const PointCloud& cloud, const ReconstructOptions& options = {},
+                           const ReconstructProgress& progress = {});
+
+/// The same reconstruction from a PLY file read in chunks (binary or ASCII, float or double): two
+/// passes over the file (bounding box, then binning), so a scan larger than memory works when
+/// its representatives fit. Equal to reconstruct(read_ply_points(path), options) for MLS; the
+/// reference methods read the file whole.
+Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
+                                const ReconstructProgress& progress = {});
+
+// Building blocks of reconstruct, for drivers that split the work (vc3d-reconstruct under MPI).
+
+/// The bricks of a grid: brick (a, b, c) holds cells [a C, min((a + 1) C, cells)) per axis.
+struct BrickLayout {
+  Eigen::Vector3i bricks = Eigen::Vector3i::Zero();  ///< bricks per axis
+  int cells = 128;                                   ///< C
+  std::int64_t count() const { return std::int64_t(bricks.x()) * bricks.y() * bricks.z(); }
+  /// Brick index (x fastest) -> its first cell and its cell count per axis.
+  std::pair<Eigen::Vector3i, Eigen::Vector3i> box(const Grid3& grid, std::int64_t brick) const;
+};
+BrickLayout brick_layout(const Grid3& grid, int brick_cells);
+
+/// Whether binning pays: mean points per occupied cell >= options.bin_min_points.
+bool binning_pays(std::int64_t points, std::int64_t cells, const ReconstructOptions& options);
+
+/// The support radius of MLS when options.mls.radius is 0: max(radius_spacing_factor x spacing,
+/// 2 voxels), spacing = mean nearest-neighbour spacing of the points MLS uses divided by the
+/// square root of their mean count (the input's own spacing when they are representatives).
+double auto_support_radius(double mean_spacing, double mean_count, const ReconstructOptions& options,
+                           double voxel_size);
+
+/// MLS meshes of the given bricks of `grid` from oriented points (outlier removal, constraints,
+/// MLS, marching cubes, trimming), one keyed part per brick with triangles; the parts weld into one mesh.
+/// `radius` is the support (resolved). Adds to `stats`.
+struct BrickMeshes {
+  std::vector<GridMesh> parts;
+  OffsetConstraints constraints;
+  MlsGridStats stats;
+  std::int64_t bricks = 0;    ///< bricks that held part of the narrow band
+  std::int64_t outliers = 0;  ///< points dropped by options.outlier_neighbours
+};
+BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
+                            double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
+                            const ReconstructProgress& progress = {});
 
 }  // namespace vc3d::geometry

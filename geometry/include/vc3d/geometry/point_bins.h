@@ -1,0 +1,57 @@
+#pragma once
+// Density-adaptive representatives of a large point cloud: the points of each cubic cell of a
+// lattice are replaced by their mean position and mean normal, chunk by chunk, so a scan of any
+// size becomes at most one point per cell ("model only what the grid can resolve").
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "vc3d/geometry/types.h"
+
+namespace vc3d::geometry {
+
+/// Representatives of the points binned so far.
+struct BinnedCloud {
+  PointCloud cloud;                 ///< one point per occupied cell: mean position, unit mean
+                                    ///< normal (when the input had normals), mean colour
+  std::vector<std::int32_t> counts; ///< input points per representative (>= 1)
+  std::int64_t input_points = 0;    ///< points added in all
+  std::int64_t dropped_normals = 0; ///< cells whose normals cancelled (mean normal ~ 0): dropped
+};
+
+/// Accumulates points per cell of the lattice {origin + cell_size (a, b, c)}, in the order they
+/// are added, so the representatives depend only on the points and their order, not on how
+/// they were split into chunks. A cell holding one point keeps it bit for bit.
+/// Cell keys use 21 bits per axis: the points must lie within 2^21 cells of the origin.
+class PointBins {
+ public:
+  /// Throws std::invalid_argument for a cell_size that is not positive and finite.
+  PointBins(const Eigen::Vector3d& origin, double cell_size);
+  ~PointBins();
+  PointBins(PointBins&&) noexcept;
+  PointBins& operator=(PointBins&&) noexcept;
+
+  /// Adds a chunk. Every chunk must agree on having normals (and colours).
+  /// Throws std::invalid_argument for a point outside the lattice's range or an inconsistent
+  /// chunk.
+  void add(const PointCloud& chunk);
+
+  /// Number of occupied cells so far.
+  std::int64_t cells() const;
+
+  /// The representatives, ordered by cell key (z, then y, then x), which is a deterministic
+  /// order whatever the input order. Cells whose normals sum to (nearly) zero are dropped (their
+  /// orientation is undecided) and counted in dropped_normals.
+  BinnedCloud representatives() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+/// Integer key of the lattice cell of x (21 bits per axis, x fastest); throws
+/// std::invalid_argument when x lies outside [origin, origin + 2^21 cell_size).
+std::uint64_t cell_key(const Eigen::Vector3d& x, const Eigen::Vector3d& origin, double cell_size);
+
+}  // namespace vc3d::geometry

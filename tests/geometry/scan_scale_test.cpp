@@ -1,0 +1,326 @@
+// Scan-scale reconstruction: bricks against one grid, the streamed PLY reader against the whole
+// file reader, per-cell representatives, dense constraints, inward normals, noisy scans.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <random>
+
+#include <boost/test/unit_test.hpp>
+
+#include "test_util.h"
+#include "vc3d/geometry/mesh_quality.h"
+#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_bins.h"
+#include "vc3d/geometry/reconstruct.h"
+
+using namespace vc3d::geometry;
+namespace fs = std::filesystem;
+
+namespace {
+
+PointCloud bunny() {
+  return read_ply_points(fs::path(VC3D_DATA_DIR) / "bunny/bunny_3dvc_hw2_normals.ply");
+}
+
+// Vertices sorted lexicographically (meshes that agree up to vertex order compare equal).
+Points sorted_vertices(const TriangleMesh& mesh) {
+  std::vector<Eigen::Index> order(std::size_t(mesh.vertices.rows()));
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = Eigen::Index(i);
+  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+    for (int k = 0; k < 3; ++k)
+      if (mesh.vertices(a, k) != mesh.vertices(b, k)) return mesh.vertices(a, k) < mesh.vertices(b, k);
+    return false;
+  });
+  Points out(mesh.vertices.rows(), 3);
+  for (std::size_t i = 0; i < order.size(); ++i) out.row(Eigen::Index(i)) = mesh.vertices.row(order[i]);
+  return out;
+}
+
+// Largest coordinate difference of two meshes' sorted vertices (infinity when counts differ).
+double vertex_difference(const TriangleMesh& a, const TriangleMesh& b) {
+  if (a.vertices.rows() != b.vertices.rows()) return std::numeric_limits<double>::infinity();
+  return (sorted_vertices(a) - sorted_vertices(b)).cwiseAbs().maxCoeff();
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_SUITE(scan_scale)
+
+BOOST_AUTO_TEST_CASE(bricks_equal_one_grid_on_a_closed_sphere) {
+  const PointCloud cloud = test::sample_sphere(6000, 1.0, Eigen::Vector3d(0.1, 0.2, -0.1), 70);
+  ReconstructOptions o;
+  o.resolution = 64;
+  o.brick_cells = 4096;  // one brick
+  const Reconstruction one = reconstruct(cloud, o);
+  BOOST_TEST(one.bricks == 1);
+  BOOST_TEST(count_boundary_edges(one.mesh) == 0);
+  for (int cells : {16, 23, 32}) {  // dividing the 64 cells, not dividing them, two bricks a side
+    o.brick_cells = cells;
+    const Reconstruction bricked = reconstruct(cloud, o);
+    BOOST_TEST(bricked.bricks > 1, "brick " << cells);
+    BOOST_TEST(bricked.mesh.faces.rows() == one.mesh.faces.rows(), "brick " << cells);
+    BOOST_TEST(vertex_difference(bricked.mesh, one.mesh) <= 1e-9 * one.grid.voxel_size, "brick " << cells);
+    BOOST_TEST(count_boundary_edges(bricked.mesh) == 0, "brick " << cells);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(bricks_equal_one_grid_on_the_open_bunny) {
+  // The bunny's scan has holes, which the defaults leave open: the seams must still weld (no
+  // boundary edge more than the one-grid mesh has).
+  const PointCloud cloud = bunny();
+  ReconstructOptions o;
+  o.resolution = 96;
+  o.brick_cells = 4096;
+  const Reconstruction one = reconstruct(cloud, o);
+  o.brick_cells = 23;
+  const Reconstruction bricked = reconstruct(cloud, o);
+  BOOST_TEST(bricked.bricks > 1);
+  BOOST_TEST(bricked.mesh.faces.rows() == one.mesh.faces.rows());
+  BOOST_TEST(count_boundary_edges(bricked.mesh) == count_boundary_edges(one.mesh));
+  BOOST_TEST(vertex_difference(bricked.mesh, one.mesh) <= 1e-9 * one.grid.voxel_size);
+}
+
+BOOST_AUTO_TEST_CASE(streamed_ply_equals_the_whole_file_reader) {
+  const fs::path dir = test::temp_dir("stream");
+  PointCloud cloud = bunny();
+  cloud.colours = (cloud.points.rowwise() - cloud.points.colwise().minCoeff()).cwiseAbs() * 5.0;
+  cloud.colours = cloud.colours.cwiseMin(1.0);
+  struct Form {
+    const char* name;
+    bool binary, float32;
+  } forms[] = {{"double.ply", true, false}, {"float.ply", true, true}, {"ascii.ply", false, false}};
+  for (const Form& f : forms) {
+    PlyWriteOptions w;
+    w.binary = f.binary;
+    w.float32 = f.float32;
+    write_ply_points(dir / f.name, cloud, w);
+    const PointCloud whole = read_ply_points(dir / f.name);
+    PlyPointStream stream(dir / f.name);
+    BOOST_TEST(stream.size() == cloud.points.rows(), f.name);
+    BOOST_TEST(stream.streamed() == f.binary, f.name);
+    BOOST_TEST(stream.has_normals());
+    BOOST_TEST(stream.has_colours());
+    PointCloud got;
+    got.points.resize(stream.size(), 3);
+    got.normals.resize(stream.size(), 3);
+    got.colours.resize(stream.size(), 3);
+    Eigen::Index at = 0;
+    for (PointCloud chunk = stream.read(1000); chunk.points.rows() > 0; chunk = stream.read(1000)) {
+      got.points.middleRows(at, chunk.points.rows()) = chunk.points;
+      got.normals.middleRows(at, chunk.points.rows()) = chunk.normals;
+      got.colours.middleRows(at, chunk.points.rows()) = chunk.colours;
+      at += chunk.points.rows();
+    }
+    BOOST_TEST(at == stream.size());
+    BOOST_TEST((got.points - whole.points).cwiseAbs().maxCoeff() == 0.0, f.name);
+    BOOST_TEST((got.normals - whole.normals).cwiseAbs().maxCoeff() == 0.0, f.name);
+    BOOST_TEST((got.colours - whole.colours).cwiseAbs().maxCoeff() == 0.0, f.name);
+    stream.seek(100);
+    BOOST_TEST((stream.read(5).points - whole.points.middleRows(100, 5)).cwiseAbs().maxCoeff() == 0.0);
+    BOOST_CHECK_THROW(stream.seek(-1), std::out_of_range);
+  }
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(streamed_ply_refuses_bad_files_before_reading) {
+  const fs::path dir = test::temp_dir("stream_bad");
+  const PointCloud cloud = test::sample_sphere(200, 1.0, Eigen::Vector3d::Zero(), 71);
+  write_ply_points(dir / "good.ply", cloud);
+  std::ifstream in(dir / "good.ply", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::ofstream(dir / "truncated.ply", std::ios::binary) << bytes.substr(0, bytes.size() - 100);
+  std::string huge = bytes;
+  huge.replace(huge.find("element vertex 200"), 18, "element vertex 900000000000");
+  std::ofstream(dir / "huge.ply", std::ios::binary) << huge;
+  BOOST_CHECK_THROW(PlyPointStream(dir / "truncated.ply"), std::runtime_error);
+  BOOST_CHECK_THROW(PlyPointStream(dir / "huge.ply"), std::runtime_error);
+  // A NaN in the 7th vertex fails when its chunk is read, naming the vertex.
+  {
+    // write_ply_points refuses non-finite clouds: patch the bytes of a finite file instead.
+    std::string patched = bytes;
+    const std::size_t body = patched.find("end_header\n") + 11;
+    const double q = std::nan("");
+    std::memcpy(&patched[body + 7 * 48 + 8], &q, 8);
+    std::ofstream(dir / "nan.ply", std::ios::binary) << patched;
+  }
+  PlyPointStream stream(dir / "nan.ply");
+  try {
+    stream.read(1000);
+    BOOST_FAIL("a NaN was read");
+  } catch (const std::invalid_argument& e) {
+    BOOST_TEST(std::string(e.what()).find("vertex 7 ") != std::string::npos, e.what());
+  }
+  BOOST_CHECK_THROW(reconstruct_file(dir / "nan.ply"), std::invalid_argument);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(file_reconstruction_equals_in_memory) {
+  const fs::path dir = test::temp_dir("file_recon");
+  // Dense enough at resolution 48 for the representatives to be used.
+  const PointCloud cloud = test::sample_sphere(60000, 1.0, Eigen::Vector3d(0.2, 0, 0), 72);
+  write_ply_points(dir / "sphere.ply", cloud);
+  ReconstructOptions o;
+  o.resolution = 48;
+  o.brick_cells = 20;
+  const Reconstruction memory = reconstruct(read_ply_points(dir / "sphere.ply"), o);
+  const Reconstruction file = reconstruct_file(dir / "sphere.ply", o);
+  BOOST_TEST(memory.binned);
+  BOOST_TEST(file.binned);
+  BOOST_TEST(memory.mls_points == file.mls_points);
+  BOOST_TEST(memory.mls_points < 60000 / 2);
+  BOOST_TEST(file.mesh.faces.rows() == memory.mesh.faces.rows());
+  BOOST_TEST(vertex_difference(file.mesh, memory.mesh) == 0.0);
+  // Representatives stay on the sphere to a fraction of a voxel.
+  double worst = 0;
+  for (Eigen::Index v = 0; v < file.mesh.vertices.rows(); ++v)
+    worst = std::max(worst, std::abs((file.mesh.vertices.row(v) - Eigen::RowVector3d(0.2, 0, 0)).norm() - 1.0));
+  BOOST_TEST(worst < 0.3 * file.grid.voxel_size, "worst " << worst);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(bins_do_not_depend_on_chunks) {
+  const PointCloud cloud = test::sample_sphere(5000, 1.0, Eigen::Vector3d::Zero(), 73);
+  const Eigen::Vector3d origin = Eigen::Vector3d::Constant(-1.5);
+  PointBins whole(origin, 0.1), pieces(origin, 0.1);
+  whole.add(cloud);
+  for (Eigen::Index at = 0; at < 5000; at += 777) {
+    const Eigen::Index n = std::min<Eigen::Index>(777, 5000 - at);
+    PointCloud chunk;
+    chunk.points = cloud.points.middleRows(at, n);
+    chunk.normals = cloud.normals.middleRows(at, n);
+    pieces.add(chunk);
+  }
+  const BinnedCloud a = whole.representatives(), b = pieces.representatives();
+  BOOST_TEST(a.cloud.points.rows() == b.cloud.points.rows());
+  BOOST_TEST((a.cloud.points - b.cloud.points).cwiseAbs().maxCoeff() == 0.0);
+  BOOST_TEST((a.cloud.normals - b.cloud.normals).cwiseAbs().maxCoeff() == 0.0);
+  BOOST_TEST(a.input_points == 5000);
+  // Against the obvious reference: mean of the points whose floor((x - origin) / cell) match.
+  std::int64_t total = 0;
+  for (Eigen::Index r = 0; r < a.cloud.points.rows(); ++r) {
+    const std::uint64_t key = cell_key(a.cloud.points.row(r).transpose(), origin, 0.1);
+    Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+    int count = 0;
+    for (Eigen::Index i = 0; i < 5000; ++i)
+      if (cell_key(cloud.points.row(i).transpose(), origin, 0.1) == key) {
+        sum += cloud.points.row(i);
+        ++count;
+      }
+    BOOST_TEST_REQUIRE(count == a.counts[std::size_t(r)]);
+    BOOST_TEST_REQUIRE((sum / count - a.cloud.points.row(r)).norm() < 1e-14);
+    BOOST_TEST_REQUIRE(std::abs(a.cloud.normals.row(r).norm() - 1.0) < 1e-12);
+    total += count;
+  }
+  BOOST_TEST(total == 5000);
+  // Opposite normals in one cell cancel: that cell is dropped and counted.
+  PointCloud pair;
+  pair.points = Points(2, 3);
+  pair.points << 0.01, 0.01, 0.01, 0.02, 0.02, 0.02;
+  pair.normals = Points(2, 3);
+  pair.normals << 0, 0, 1, 0, 0, -1;
+  PointBins cancel(Eigen::Vector3d::Zero(), 1.0);
+  cancel.add(pair);
+  BOOST_TEST(cancel.representatives().dropped_normals == 1);
+  BOOST_CHECK_THROW(PointBins(origin, 0.0), std::invalid_argument);
+  PointCloud far;
+  far.points = Points::Constant(1, 3, -10.0);
+  BOOST_CHECK_THROW(whole.add(far), std::invalid_argument);
+}
+
+BOOST_AUTO_TEST_CASE(dense_constraints_keep_each_offset_nearest_to_its_point) {
+  // 200k points on two concentric spheres 0.01 apart (spacing ~0.006, eps0 = 0.035): every eps
+  // between them shrinks; check the rule by brute force on a seeded sample of points.
+  PointCloud cloud = test::sample_sphere(200000, 1.0, Eigen::Vector3d::Zero(), 74);
+  cloud.points.bottomRows(100000) *= 1.01;
+  const OffsetConstraints c = make_offset_constraints(cloud);
+  const Eigen::Index n = cloud.points.rows();
+  BOOST_TEST(c.epsilon.maxCoeff() < 0.6 * c.initial_epsilon);  // every eps halved at least once
+  std::mt19937 rng(75);
+  std::uniform_int_distribution<Eigen::Index> pick(0, n - 1);
+  for (int t = 0; t < 40; ++t) {
+    const Eigen::Index i = pick(rng);
+    for (const Eigen::Index row : {n + i, 2 * n + i}) {
+      const Eigen::RowVector3d q = c.points.row(row);
+      const double own = (q - cloud.points.row(i)).squaredNorm();
+      const double best = (cloud.points.rowwise() - q).rowwise().squaredNorm().minCoeff();
+      BOOST_TEST_REQUIRE(best >= own * (1 - 1e-12));
+    }
+    // Maximal: the doubled eps fails on one side (unless eps is eps0).
+    const double eps = c.epsilon(i);
+    if (eps < c.initial_epsilon) {
+      bool fails = false;
+      for (double side : {1.0, -1.0}) {
+        const Eigen::RowVector3d q = cloud.points.row(i) + side * 2 * eps * cloud.normals.row(i);
+        const double own = (q - cloud.points.row(i)).squaredNorm();
+        fails = fails || (cloud.points.rowwise() - q).rowwise().squaredNorm().minCoeff() < own * (1 - 1e-12);
+      }
+      BOOST_TEST_REQUIRE(fails);
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(inward_normals_are_flipped) {
+  PointCloud cloud = test::sample_sphere(4000, 1.0, Eigen::Vector3d::Zero(), 76);
+  ReconstructOptions o;
+  o.resolution = 32;
+  const Reconstruction out = reconstruct(cloud, o);
+  cloud.normals = -cloud.normals;
+  const Reconstruction in = reconstruct(cloud, o);
+  BOOST_TEST(!out.normals_flipped);
+  BOOST_TEST(in.normals_flipped);
+  BOOST_TEST(mesh_signed_volume(in.mesh) > 0);
+  BOOST_TEST(vertex_difference(in.mesh, out.mesh) == 0.0);
+  o.flip_inward_normals = false;
+  BOOST_TEST(mesh_signed_volume(reconstruct(cloud, o).mesh) < 0);
+}
+
+BOOST_AUTO_TEST_CASE(noisy_scan_with_outliers) {
+  // The sphere with Gaussian noise of 0.1% of the diagonal, jittered normals and 1% outliers
+  // in the bounding box. Outliers far from the surface are dropped (no blobs); those within the
+  // support of the surface remain and bump it by up to a few voxels.
+  PointCloud cloud = test::sample_sphere(40000, 1.0, Eigen::Vector3d::Zero(), 77);
+  std::mt19937 rng(78);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  const double sigma = 0.001 * std::sqrt(12.0);
+  for (Eigen::Index i = 0; i < cloud.points.rows(); ++i) {
+    if (i % 100 == 0) {
+      cloud.points.row(i) << u(rng), u(rng), u(rng);
+    } else {
+      for (int k = 0; k < 3; ++k) cloud.points(i, k) += sigma * g(rng);
+    }
+    Eigen::RowVector3d n = cloud.normals.row(i) + 0.1 * Eigen::RowVector3d(g(rng), g(rng), g(rng));
+    cloud.normals.row(i) = n.normalized();
+  }
+  ReconstructOptions o;
+  o.resolution = 64;
+  const Reconstruction r = reconstruct(cloud, o);
+  Eigen::Index far = 0;
+  double worst = 0;
+  for (Eigen::Index v = 0; v < r.mesh.vertices.rows(); ++v) {
+    far += std::abs(r.mesh.vertices.row(v).norm() - 1.0) > r.grid.voxel_size;
+    worst = std::max(worst, std::abs(r.mesh.vertices.row(v).norm() - 1.0));
+  }
+  BOOST_TEST(r.mesh.faces.rows() > 5000);
+  BOOST_TEST(r.outliers > 300);  // of 400, the others lie within the support of the sphere
+  BOOST_TEST(r.outliers < 400);
+  BOOST_TEST(double(far) < 0.06 * double(r.mesh.vertices.rows()), far << " vertices farther than a voxel");
+  BOOST_TEST(worst < 3 * r.grid.voxel_size);
+}
+
+BOOST_AUTO_TEST_CASE(bad_brick_and_bin_options) {
+  const PointCloud cloud = test::sample_sphere(500, 1.0, Eigen::Vector3d::Zero(), 79);
+  ReconstructOptions o;
+  o.brick_cells = 2;
+  BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
+  o = ReconstructOptions{};
+  o.bin_voxels = -1;
+  BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
+  o = ReconstructOptions{};
+  o.bin_min_points = 0.5;
+  BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
+}
+
+BOOST_AUTO_TEST_SUITE_END()
