@@ -9,6 +9,7 @@ set(vc3d_pytest_env
   VC3D_VERSION=${PROJECT_VERSION}
   VC3D_DATA_DIR=${VC3D_DATA_DIR}
   VC3D_EXAMPLES_DIR=${PROJECT_SOURCE_DIR}/examples/python
+  PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
   # Two threads, and OpenMP threads that sleep rather than spin between parallel regions: under
   # ctest -j 2 next to compiles, spinning made the thousands of tiny calls of gradcheck 70x slower.
   OMP_NUM_THREADS=2

@@ -3,7 +3,9 @@
 Both sides run the loop of bench/points' `op` on the same float32 clouds in the same process:
 fresh leaf copies of x and y, forward, sum, backward. The C++ side is vc3d._core._time_chamfer_cpp
 (the loop timed in C++); the Python side is the loop written in Python. Rounds alternate between
-the two; the best and the median of each are reported, and their ratio. Prints JSON.
+the two; the best and the median of each are reported, and their ratio. A last case times the
+fixed cost of one call (clouds of 8 points, 2000 calls per side): what Python adds to a call
+whatever its size, robust to the noise of a busy machine. Prints JSON.
 
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_chamfer.py [--threads N] [--reps R]
 """
@@ -50,8 +52,17 @@ def main():
                      "python_median_s": statistics.median(py), "cpp_median_s": statistics.median(cpp),
                      "ratio_best": min(py) / min(cpp),
                      "ratio_median": statistics.median(py) / statistics.median(cpp)})
+    g = torch.Generator().manual_seed(0)
+    x, y = torch.rand(1, 8, 3, generator=g), torch.rand(1, 8, 3, generator=g)
+    calls = 2000
+    py = statistics.median(python_call(x, y) for _ in range(calls))
+    cpp = statistics.median(_core._time_chamfer_cpp(x, y, True, "auto", calls))
+    overhead = {"B": 1, "N": 8, "calls": calls, "python_median_us": py * 1e6, "cpp_median_us": cpp * 1e6,
+                "python_extra_us": (py - cpp) * 1e6}
+    for row in rows:  # the fixed extra cost relative to each case's C++ time
+        row["fixed_extra_relative_to_cpp_best"] = (py - cpp) / row["cpp_best_s"]
     print(json.dumps({"threads": torch.get_num_threads(), "dtype": "float32", "torch": torch.__version__,
-                      "vc3d": vc3d.__version__, "cases": rows}, indent=2))
+                      "vc3d": vc3d.__version__, "cases": rows, "per_call_overhead": overhead}, indent=2))
 
 
 if __name__ == "__main__":
