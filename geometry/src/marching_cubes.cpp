@@ -160,6 +160,7 @@ GridMesh marching_cubes_keyed(const SparseGrid& field, const MarchingCubesOption
         if (!everywhere && field.slot_of(ci, cj, ck) < 0) usable = false;
         supported += field.is_supported(ci, cj, ck);
         f[c] = field.at(ci, cj, ck) - options.iso_value;
+        if (std::isnan(f[c])) usable = false;  // a value nobody computed (see evaluate_box)
         positive[c] = f[c] >= 0;
         positives += positive[c];
       }

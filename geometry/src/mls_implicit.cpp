@@ -127,8 +127,14 @@ double solve(const Context& ctx, const Eigen::Vector3d& x, double h, const std::
 
 // `candidates` (radius mode, optional): a superset of the constraints within h of x, sorted by
 // index (one kd-tree query per narrow-band block instead of one per vertex).
+// `far_reach` (> 0, candidates given): an unsupported vertex with no zero constraint within the
+// support takes its sign from the zero constraints within far_reach, and NaN when there are none
+// (no k-nearest query); 0: from the kOutsideVotes nearest zero constraints.
 double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bool& outside,
-                    const std::vector<std::size_t>* candidates = nullptr) {
+                    const std::vector<std::size_t>* candidates = nullptr, double far_reach = 0,
+                    const std::vector<std::size_t>* far_zeros = nullptr) {
+  double far_side = 0;
+  bool far_voted = false;
   const std::size_t* idx;
   const double* d2;
   std::size_t count;
@@ -170,7 +176,32 @@ double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bo
     case 4: v = solve<4>(ctx, x, h, idx, d2, count, outside); break;
     default: v = solve<10>(ctx, x, h, idx, d2, count, outside); break;
   }
-  if (outside) v = outside_value(ctx, x);
+  if (outside) {
+    // Sign from the zero constraints within the support when there are some (no query needed),
+    // else from the kOutsideVotes nearest ones.
+    double side = 0;
+    bool voted = false;
+    for (std::size_t t = 0; t < count; ++t) {
+      const Eigen::Index i = static_cast<Eigen::Index>(idx[t]);
+      if (i >= ctx.n) continue;
+      side += (x - ctx.zero_points.row(i).transpose()).dot(ctx.zero_normals.row(i).transpose());
+      voted = true;
+    }
+    if (!voted && far_reach > 0 && far_zeros) {
+      const double far2 = far_reach * far_reach;
+      const double* p = ctx.c->points.data();
+      for (const std::size_t i : *far_zeros) {
+        const double dx = p[3 * i] - x.x(), dy = p[3 * i + 1] - x.y(), dz = p[3 * i + 2] - x.z();
+        if (dx * dx + dy * dy + dz * dz >= far2) continue;
+        far_side -= dx * ctx.zero_normals(Eigen::Index(i), 0) + dy * ctx.zero_normals(Eigen::Index(i), 1) +
+                    dz * ctx.zero_normals(Eigen::Index(i), 2);
+        far_voted = true;
+      }
+    }
+    if (voted) v = side >= 0 ? ctx.outside : -ctx.outside;
+    else if (far_reach > 0) v = far_voted ? (far_side >= 0 ? ctx.outside : -ctx.outside) : std::numeric_limits<double>::quiet_NaN();
+    else v = outside_value(ctx, x);
+  }
   return v;
 }
 
@@ -352,13 +383,18 @@ SparseGrid MlsImplicit::evaluate_box(const Grid3& grid, const Eigen::Vector3i& f
   std::int64_t outside_count = 0;
   const std::int64_t total = std::int64_t(active_list.size()) * per_block;
   // One kd-tree query per block gathers the constraints within h of any of its vertices.
-  const double block_reach = c.h + 0.5 * std::sqrt(3.0) * (B - 1) * grid.voxel_size;
+  // Without tile values (meshing supported cells only), the vertices that matter lie within
+  // far_reach of a zero constraint: a cell's corner is within a voxel diagonal of a supported
+  // vertex, which is within h of a constraint, which is within eps <= h / 2 of a zero one.
+  const double far_reach = tile_values ? 0.0 : 1.5 * c.h + 2.0 * grid.voxel_size;
+  const double half_diagonal = 0.5 * std::sqrt(3.0) * (B - 1) * grid.voxel_size;
+  const double block_reach = c.h + half_diagonal;
   const bool gather = options.neighbours == MlsNeighbours::radius;
 #pragma omp parallel reduction(+ : outside_count)
   {
     Scratch s;
     std::vector<std::pair<std::size_t, double>> matches;
-    std::vector<std::size_t> candidates;
+    std::vector<std::size_t> candidates, far_zeros;
 #pragma omp for schedule(dynamic, 4)
     for (std::int64_t a = 0; a < std::int64_t(active_list.size()); ++a) {
       const std::int64_t b = active_list[a];
@@ -373,6 +409,12 @@ SparseGrid MlsImplicit::evaluate_box(const Grid3& grid, const Eigen::Vector3i& f
         // Index order: the sums run in the same order in every block (and brick) that holds a
         // vertex, so a vertex's value does not depend on how the grid was cut.
         std::sort(candidates.begin(), candidates.end());
+        if (far_reach > 0) {
+          c.zeros->radius(centre.data(), far_reach + half_diagonal, matches);
+          far_zeros.resize(matches.size());
+          for (std::size_t t = 0; t < matches.size(); ++t) far_zeros[t] = matches[t].first;
+          std::sort(far_zeros.begin(), far_zeros.end());
+        }
       }
       for (int local = 0; local < per_block; ++local) {
         const std::int64_t t = a * per_block + local;
@@ -382,7 +424,8 @@ SparseGrid MlsImplicit::evaluate_box(const Grid3& grid, const Eigen::Vector3i& f
           continue;
         }
         bool outside;
-        out.values[t] = evaluate_one(c, position(i, j, k), s, outside, gather ? &candidates : nullptr);
+        out.values[t] = evaluate_one(c, position(i, j, k), s, outside, gather ? &candidates : nullptr,
+                                     gather ? far_reach : 0.0, gather ? &far_zeros : nullptr);
         out.supported[t] = outside ? 0 : 1;
         outside_count += outside ? 1 : 0;
       }

@@ -94,7 +94,9 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
                                                : auto_support_radius(spacing, p.mean_count, options, grid.voxel_size);
   const double trim = options.trim_factor * std::max(spacing / std::sqrt(p.mean_count), grid.voxel_size);
   if (options.mesher == Mesher::cgal) {
-    r.constraints = make_offset_constraints(p.cloud, options.constraints);
+    OffsetConstraintOptions co = options.constraints;
+    if (co.initial_epsilon == 0) co.initial_epsilon = initial_offset(bounding_box_diagonal(p.cloud.points), radius);
+    r.constraints = make_offset_constraints(p.cloud, co);
     clock.lap("constraints");
     MlsOptions o = options.mls;
     o.radius = radius;
@@ -105,10 +107,15 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
     r.bricks = 1;
     return;
   }
+  // The first offset must lie inside the support, or a vertex near the surface sees only zero
+  // constraints (a dense scan's support is a few voxels, far below 1% of the diagonal).
+  ReconstructOptions resolved = options;
+  if (resolved.constraints.initial_epsilon == 0)
+    resolved.constraints.initial_epsilon = initial_offset(bounding_box_diagonal(p.cloud.points), radius);
   const BrickLayout layout = brick_layout(grid, options.brick_cells);
   std::vector<std::int64_t> all(std::size_t(layout.count()));
   for (std::int64_t b = 0; b < layout.count(); ++b) all[std::size_t(b)] = b;
-  BrickMeshes meshes = mls_mesh_bricks(p.cloud, grid, options, radius, trim, all, progress);
+  BrickMeshes meshes = mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress);
   r.constraints = std::move(meshes.constraints);
   r.mls_stats = meshes.stats;
   r.bricks = meshes.bricks;
@@ -179,6 +186,11 @@ BrickLayout brick_layout(const Grid3& grid, int brick_cells) {
 
 bool binning_pays(std::int64_t points, std::int64_t cells, const ReconstructOptions& options) {
   return options.bin_voxels > 0 && cells > 0 && double(points) >= options.bin_min_points * double(cells);
+}
+
+double initial_offset(double diagonal, double radius) {
+  const double eps = 0.01 * diagonal;
+  return radius > 0 ? std::min(eps, 0.5 * radius) : eps;
 }
 
 double auto_support_radius(double mean_spacing, double mean_count, const ReconstructOptions& options,

@@ -9,3 +9,4 @@ target_include_directories(vc3d_surface_tool_support PUBLIC ${CMAKE_CURRENT_SOUR
 vc3d_set_warnings(vc3d_surface_tool_support)
 vc3d_add_tool(vc3d-reconstruct SOURCES reconstruct_main.cpp LIBS vc3d_surface_tool_support)
 vc3d_add_tool(vc3d-surface-experiment SOURCES surface_experiment_main.cpp LIBS vc3d_surface_tool_support)
+vc3d_add_tool(vc3d-sample-mesh SOURCES sample_mesh_main.cpp LIBS vc3d::geometry)

@@ -49,9 +49,10 @@ double resolve_mls_radius(const OffsetConstraints& constraints, const MlsOptions
 /// (b((p_i - x) / h)^T a - f_i)^2 + lambda sum_{t > 0} a_t^2, with lambda = regularisation x
 /// sum_i theta_i, so coplanar or duplicate neighbourhoods stay well posed (never NaN).
 /// A point with fewer than min_neighbours constraints of positive weight gets the outside value:
-/// outside_value x sign((x - p) . n) for the nearest zero constraint p (normal n = direction to
-/// its outer offset), i.e. positive outside the object and negative inside, so no zero crossing
-/// is created away from the data. OpenMP over queries.
+/// outside_value x sign(sum (x - p) . n) over the zero constraints p within the support (normal
+/// n = direction to its outer offset), or over the 8 nearest zero constraints when none is
+/// within it, i.e. positive outside the object and negative inside, so no zero crossing is
+/// created away from the data. OpenMP over queries.
 /// `queries` M x 3 (world). `voxel_size` only matters for the automatic radius (pass the grid's).
 /// Returns M values (units of length; negative inside). Throws std::invalid_argument for bad
 /// options or constraints that are not 3N rows from make_offset_constraints.
@@ -92,8 +93,10 @@ class MlsImplicit {
 
   /// MLS on the vertices first + [0, count) (global indices of `grid`) as a SparseGrid holding
   /// that box; the narrow band, tiles and support flags as for mls_implicit_grid. `stats`, when
-  /// given, is added to (not reset). Without `tile_values` the tiles hold NaN instead of the
-  /// outside value (a k-nearest query each), for callers that mesh supported cells only.
+  /// given, is added to (not reset). Without `tile_values`, for callers that mesh only cells with
+  /// a supported corner (marching_cubes_keyed's default), no k-nearest query is made: tiles hold
+  /// NaN, and an unsupported vertex takes its sign from the zero constraints within
+  /// 1.5 h + 2 voxels (NaN when there are none; such a vertex is no corner of a meshed cell).
   /// Throws std::invalid_argument for a box outside the grid.
   SparseGrid evaluate_box(const Grid3& grid, const Eigen::Vector3i& first, const Eigen::Vector3i& count,
                           MlsGridStats* stats = nullptr, bool tile_values = true) const;

@@ -118,6 +118,10 @@ bool binning_pays(std::int64_t points, std::int64_t cells, const ReconstructOpti
 double auto_support_radius(double mean_spacing, double mean_count, const ReconstructOptions& options,
                            double voxel_size);
 
+/// The offset constraints' first eps when options.constraints.initial_epsilon is 0:
+/// min(0.01 x diagonal, radius / 2), so the offsets lie inside the MLS support.
+double initial_offset(double diagonal, double radius);
+
 /// MLS meshes of the given bricks of `grid` from oriented points (outlier removal, constraints,
 /// MLS, marching cubes, trimming), one keyed part per brick with triangles; the parts weld into one mesh.
 /// `radius` is the support (resolved). Adds to `stats`.
