@@ -81,8 +81,10 @@ void orient(Prepared& p, const ReconstructOptions& options, Stopwatch& clock) {
   }
 }
 
+// `share` (optional): mesh only that share of the bricks and leave the parts unwelded in it.
 void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOptions& options,
-                       const ReconstructProgress& progress, Stopwatch& clock, Reconstruction& r) {
+                       const ReconstructProgress& progress, Stopwatch& clock, Reconstruction& r,
+                       BrickShare* share = nullptr) {
   r.grid = grid;
   r.input_points = p.input_points;
   r.mls_points = p.cloud.points.rows();
@@ -113,14 +115,20 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   if (resolved.constraints.initial_epsilon == 0)
     resolved.constraints.initial_epsilon = initial_offset(bounding_box_diagonal(p.cloud.points), radius);
   const BrickLayout layout = brick_layout(grid, options.brick_cells);
-  std::vector<std::int64_t> all(std::size_t(layout.count()));
-  for (std::int64_t b = 0; b < layout.count(); ++b) all[std::size_t(b)] = b;
+  std::vector<std::int64_t> all;
+  for (std::int64_t b = 0; b < layout.count(); ++b)
+    if (!share || b % share->count == share->index) all.push_back(b);
   BrickMeshes meshes = mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress);
   r.constraints = std::move(meshes.constraints);
   r.mls_stats = meshes.stats;
   r.bricks = meshes.bricks;
   r.outliers = meshes.outliers;
   clock.lap("mls-bricks");
+  if (share) {
+    share->parts = std::move(meshes.parts);
+    share->part_bricks = std::move(meshes.part_bricks);
+    return;
+  }
   r.mesh = weld(meshes.parts);
   clock.lap("weld");
 }
@@ -274,7 +282,10 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
     if (field.active_blocks() > 0) ++out.bricks;
     GridMesh part = marching_cubes_keyed(field, options.marching_cubes);
     if (tree) trim_far_faces(part, *tree, trim_distance);
-    if (part.mesh.faces.rows() > 0) out.parts.push_back(std::move(part));
+    if (part.mesh.faces.rows() > 0) {
+      out.parts.push_back(std::move(part));
+      out.part_bricks.push_back(b);
+    }
     if (progress) progress("mls", done, std::int64_t(bricks.size()));
   }
   out.stats.radius = mls.radius();
@@ -328,8 +339,21 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
 
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options,
                                 const ReconstructProgress& progress) {
+  return reconstruct_file_share(path, options, nullptr, progress);
+}
+
+Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
+                                      BrickShare* share, const ReconstructProgress& progress) {
+  if (share && (share->count < 1 || share->index < 0 || share->index >= share->count))
+    throw std::invalid_argument("reconstruct_file_share: share " + std::to_string(share->index) + " of " +
+                                std::to_string(share->count) + "; expected 0 <= index < count");
   check_options(options);
-  if (options.method != SurfaceMethod::mls) return reconstruct(read_ply_points(path), options, progress);
+  if (options.method != SurfaceMethod::mls) {
+    if (share && share->count > 1)
+      throw std::invalid_argument("reconstruct: only MLS splits over processes; method " + to_string(options.method) +
+                                  " runs in one");
+    return reconstruct(read_ply_points(path), options, progress);
+  }
   Reconstruction r;
   Stopwatch clock(r);
   PlyPointStream stream(path);
@@ -377,7 +401,7 @@ Reconstruction reconstruct_file(const std::filesystem::path& path, const Reconst
   if (p.cloud.points.rows() < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
   orient(p, options, clock);
-  mls_from_prepared(p, grid, options, progress, clock, r);
+  mls_from_prepared(p, grid, options, progress, clock, r, share);
   return r;
 }
 

@@ -9,3 +9,10 @@ vc3d_add_test_suite(vc3d_geometry_tests
 if(TARGET vc3d-reconstruct)
   add_dependencies(vc3d_geometry_tests vc3d-reconstruct)
 endif()
+if(VC3D_WITH_MPI AND TARGET vc3d-reconstruct)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  add_test(NAME vc3d_reconstruct_mpi
+    COMMAND ${CMAKE_COMMAND} -D TOOL=$<TARGET_FILE:vc3d-reconstruct> -D MPIEXEC=${MPIEXEC_EXECUTABLE}
+      -D WORK=${CMAKE_CURRENT_BINARY_DIR}/mpi_reconstruct -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi_reconstruct.cmake)
+  set_tests_properties(vc3d_reconstruct_mpi PROPERTIES TIMEOUT 600)
+endif()

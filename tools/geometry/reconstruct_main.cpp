@@ -7,6 +7,7 @@
 
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
+  const vc3d::tools::surface::World world = vc3d::tools::surface::join_world(argc, argv);
   CLI::App app{"vc3d-reconstruct: reconstructs a surface from an oriented point cloud (MLS or a "
                "reference method) and writes mesh.ply, constraints.ply, PNGs and metrics.json", "vc3d-reconstruct"};
   vc3d::tools::CommonOptions opts;
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
   app.add_option("--method", method, "mls | cgal-poisson | pcl-poisson | pcl-greedy | pcl-mls-greedy");
   app.add_option("--mesher", mesher, "marching-cubes | cgal (MLS only)");
   app.add_option("--reference", reference, "Reference mesh PLY for the quality metrics");
-  return vc3d::tools::tool_main(app, argc, argv, [&] {
+  const int rc = vc3d::tools::tool_main(app, argc, argv, [&] {
     const int threads = vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts, "{}");
     g::ReconstructOptions options;
@@ -40,16 +41,18 @@ int main(int argc, char** argv) {
     if (image_size < 64 || image_size > 4096)
       throw vc3d::tools::UsageError("images.size = " + std::to_string(image_size) + "; expected [64, 4096]");
     config.check_all_used();
-    vc3d::tools::write_resolved_config(opts, config);
+    if (world.rank == 0) vc3d::tools::write_resolved_config(opts, config);
 
     const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
     std::optional<g::TriangleMesh> ref;
     if (!reference.empty()) ref = g::read_ply_mesh(reference);
     const g::PlyPointStream header(in);  // checks the file before any work
-    std::cerr << "vc3d-reconstruct: " << header.size() << " points in " << in << ", method " << method
-              << ", " << threads << " threads\n";
+    if (world.rank == 0)
+      std::cerr << "vc3d-reconstruct: " << header.size() << " points in " << in << ", method " << method << ", "
+                << world.size << " process(es) x " << threads << " threads\n";
     const auto out = vc3d::tools::surface::run_and_write_file(in, options, ref ? &*ref : nullptr, quality,
-                                                              opts.output_dir, image_size, "vc3d-reconstruct");
+                                                              opts.output_dir, image_size, "vc3d-reconstruct", world);
+    if (world.rank != 0) return 0;
     if (out.reconstruction.normals_flipped)
       std::cerr << "vc3d-reconstruct: warning: the input's normals pointed inwards overall; all were flipped\n";
     std::cerr << "vc3d-reconstruct: " << out.reconstruction.mesh.faces.rows() << " triangles in "
@@ -59,4 +62,8 @@ int main(int argc, char** argv) {
     std::cerr << " -> " << opts.output_dir.string() << "\n";
     return 0;
   });
+  // A rank that failed alone must not leave the others waiting in a collective.
+  if (rc != 0 && world.size > 1) vc3d::tools::surface::abort_world(rc);
+  vc3d::tools::surface::leave_world();
+  return rc;
 }

@@ -48,7 +48,8 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
 RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
-                              const std::filesystem::path& out_dir, int image_size, const std::string& label) {
+                              const std::filesystem::path& out_dir, int image_size, const std::string& label,
+                              const World& world) {
   std::unique_ptr<Progress> bar;
   std::string stage;
   const auto progress = [&](const std::string& name, std::int64_t done, std::int64_t total) {
@@ -59,9 +60,18 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
     }
     bar->update(std::size_t(done));
   };
-  geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress);
+  std::vector<RankReport> reports;
+  geometry::Reconstruction r = reconstruct_shared(world, input, options, progress, reports);
   if (bar) bar->finish();
-  return write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size);
+  if (world.rank != 0) return RunOutputs{};
+  RunOutputs out = write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size);
+  out.metrics["ranks"] = world.size;
+  nlohmann::json per_rank = nlohmann::json::array();
+  for (const RankReport& q : reports)
+    per_rank.push_back({{"bricks", q.bricks}, {"seconds", q.seconds}, {"peak_rss_bytes", q.peak_rss}});
+  out.metrics["per_rank"] = per_rank;
+  write_json(out_dir / "metrics.json", out.metrics);
+  return out;
 }
 
 RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry::PointCloud* cloud,
@@ -184,6 +194,12 @@ void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   o.constraints.max_halvings = config.get<int>("constraints.max_halvings", o.constraints.max_halvings);
   o.margin_fraction = config.get<double>("grid.margin_fraction", o.margin_fraction);
   o.trim_factor = config.get<double>("trim_factor", o.trim_factor);
+  o.brick_cells = config.get<int>("brick_cells", o.brick_cells);
+  o.bin_voxels = config.get<double>("bin_voxels", o.bin_voxels);
+  o.bin_min_points = config.get<double>("bin_min_points", o.bin_min_points);
+  o.outlier_neighbours = config.get<int>("outlier_neighbours", o.outlier_neighbours);
+  o.flip_inward_normals = config.get<bool>("flip_inward_normals", o.flip_inward_normals);
+  o.marching_cubes.mesh_tiles = config.get<bool>("marching_cubes.mesh_tiles", o.marching_cubes.mesh_tiles);
   o.marching_cubes.iso_value = config.get<double>("marching_cubes.iso_value", o.marching_cubes.iso_value);
   o.cgal_mesher.angle_bound = config.get<double>("cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
   o.cgal_mesher.radius_bound = config.get<double>("cgal_mesher.radius_bound", o.cgal_mesher.radius_bound);

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "distributed.h"
 #include "vc3d/geometry/mesh_quality.h"
 #include "vc3d/geometry/reconstruct.h"
 
@@ -27,11 +28,13 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
                          const std::filesystem::path& out_dir, int image_size);
 
 /// The same from a PLY file, streamed for MLS (geometry::reconstruct_file), with progress lines
-/// on stderr prefixed by `label`.
+/// on stderr prefixed by `label`; under MPI the bricks are shared over `world` and only rank 0
+/// writes (the other ranks return empty outputs). metrics.json records `ranks` and `per_rank`.
 RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
-                              const std::filesystem::path& out_dir, int image_size, const std::string& label);
+                              const std::filesystem::path& out_dir, int image_size, const std::string& label,
+                              const World& world = {});
 
 /// Writes the outputs of a finished reconstruction (mesh.ply, constraints, pictures, metrics.json)
 /// and returns them; `cloud` (may be null) gives reference methods their constraints picture.

@@ -97,7 +97,23 @@ Reconstruction reconstruct(const PointCloud& cloud, const ReconstructOptions& op
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
                                 const ReconstructProgress& progress = {});
 
-// Building blocks of reconstruct, for drivers that split the work (vc3d-reconstruct under MPI).
+/// A share of the bricks for one of several processes: bricks b with b % count == index.
+/// reconstruct_file_share fills `parts` (unwelded, one per brick with triangles) and
+/// `part_bricks`; welding every share's parts in brick order gives reconstruct_file's mesh.
+struct BrickShare {
+  int index = 0;
+  int count = 1;
+  std::vector<GridMesh> parts;
+  std::vector<std::int64_t> part_bricks;
+};
+
+/// reconstruct_file for one share of the bricks (share may be null: the whole grid, welded).
+/// Every process reads the input and builds the constraints; MLS and meshing, the bulk of the
+/// work, are split. The returned Reconstruction has no mesh when `share` is given.
+Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
+                                      BrickShare* share, const ReconstructProgress& progress = {});
+
+// Building blocks of reconstruct, for drivers that split the work.
 
 /// The bricks of a grid: brick (a, b, c) holds cells [a C, min((a + 1) C, cells)) per axis.
 struct BrickLayout {
@@ -129,6 +145,7 @@ struct BrickMeshes {
   std::vector<GridMesh> parts;
   OffsetConstraints constraints;
   MlsGridStats stats;
+  std::vector<std::int64_t> part_bricks;  ///< brick index of each part
   std::int64_t bricks = 0;    ///< bricks that held part of the narrow band
   std::int64_t outliers = 0;  ///< points dropped by options.outlier_neighbours
 };

@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Scan-scale surface reconstruction: vc3d-reconstruct against Open3D's screened Poisson on the
+same oriented samples of a mesh, in one run. Prints one JSON object.
+
+Inputs are made by vc3d-sample-mesh (seeded) from --mesh, so anyone can rebuild them. Every
+method runs in its own process under /usr/bin/time (wall time and peak RSS); every output mesh is
+measured against --mesh by vc3d-mesh-quality (area-uniform samples on each mesh, their exact
+distances to the other mesh's triangles: Chamfer, Hausdorff, F-score as in vc3d-reconstruct's
+metrics.json).
+
+Usage: /usr/bin/python3 scan_scale_bench.py --bin build/bin --mesh bun_zipper.ply --work DIR
+       [--sizes 1000000] [--resolutions 512] [--depths 10] [--threads 2] [--noisy]
+       [--ranks 1,2] (vc3d under mpirun, when it was built with MPI)
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+
+
+def timed(cmd, env=None):
+    """Runs cmd under /usr/bin/time; returns (wall seconds, peak RSS bytes, stderr text)."""
+    proc = subprocess.run(["/usr/bin/time", "-f", "TIME %e %M"] + cmd, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    m = re.findall(r"TIME ([0-9.]+) ([0-9]+)", proc.stderr)[-1]
+    return float(m[0]), int(m[1]) * 1024, proc.stderr
+
+
+def quality(bin_dir, mesh_path, ref_path, samples):
+    """vc3d-mesh-quality: area-uniform samples, exact point-to-triangle distances both ways."""
+    proc = subprocess.run([os.path.join(bin_dir, "vc3d-mesh-quality"), "--mesh", mesh_path, "--reference", ref_path,
+                           "--samples", str(samples)], capture_output=True, text=True, check=True)
+    q = json.loads(proc.stdout)
+    return {k: q[k] for k in ("chamfer", "chamfer_rel_diagonal", "hausdorff", "hausdorff_rel_diagonal", "fscore",
+                              "fscore_tau", "triangles")}
+
+
+def open3d_worker(args):
+    import open3d as o3d
+    pcd = o3d.io.read_point_cloud(args.input)
+    mesh, _ = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pcd, depth=args.depth)
+    o3d.io.write_triangle_mesh(args.output, mesh)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--bin", required=True)
+    p.add_argument("--mesh", required=True)
+    p.add_argument("--work", required=True)
+    p.add_argument("--sizes", default="1000000")
+    p.add_argument("--resolutions", default="512")
+    p.add_argument("--depths", default="10")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--samples", type=int, default=200000)
+    p.add_argument("--noisy", action="store_true", help="also the noisy set: 0.1%% noise, jittered normals, 1%% outliers")
+    p.add_argument("--ranks", default="", help="comma-separated MPI rank counts for vc3d (e.g. 1,2)")
+    p.add_argument("--open3d-worker", action="store_true")
+    p.add_argument("--input")
+    p.add_argument("--output")
+    p.add_argument("--depth", type=int)
+    args = p.parse_args()
+    if args.open3d_worker:
+        return open3d_worker(args)
+    os.makedirs(args.work, exist_ok=True)
+    env = dict(os.environ, OMP_NUM_THREADS=str(args.threads))
+    sets = [(int(n), False) for n in args.sizes.split(",")]
+    if args.noisy:
+        sets.append((int(args.sizes.split(",")[0]), True))
+    rows = []
+    for n, noisy in sets:
+        name = f"samples_{n}{'_noisy' if noisy else ''}.ply"
+        path = os.path.join(args.work, name)
+        if not os.path.exists(path):
+            extra = ["--noise", "0.001", "--normal-noise", "0.1", "--outliers", "0.01"] if noisy else []
+            subprocess.run([os.path.join(args.bin, "vc3d-sample-mesh"), "--input", args.mesh, "--points", str(n),
+                            "--seed", "7", "--output", path] + extra, check=True, capture_output=True)
+        for res in [int(r) for r in args.resolutions.split(",")]:
+            for ranks in ([int(r) for r in args.ranks.split(",")] if args.ranks else [0]):
+                out = os.path.join(args.work, f"vc3d_{n}{'_noisy' if noisy else ''}_{res}_r{ranks}")
+                cmd = [os.path.join(args.bin, "vc3d-reconstruct"), "--input", path, "--resolution", str(res),
+                       "--threads", str(args.threads), "--output-dir", out, "--set", "images.size=256"]
+                if ranks:
+                    cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks)] + cmd
+                wall, rss, _ = timed(cmd, env)
+                metrics = json.load(open(os.path.join(out, "metrics.json")))
+                row = {"method": "vc3d-mls-d1", "points": n, "noisy": noisy, "resolution": res, "wall_s": wall,
+                       "peak_rss_mb": rss / 2**20, "threads": args.threads, "stages_s": metrics["time_s"],
+                       "mls_points": metrics.get("mls_points"), "ranks": metrics.get("ranks", 1)}
+                if "per_rank" in metrics:
+                    row["per_rank"] = metrics["per_rank"]
+                row.update(quality(args.bin, os.path.join(out, "mesh.ply"), args.mesh, args.samples))
+                rows.append(row)
+                print(json.dumps(row), file=sys.stderr)
+        for depth in [int(d) for d in args.depths.split(",") if d]:
+            out = os.path.join(args.work, f"open3d_{n}{'_noisy' if noisy else ''}_d{depth}.ply")
+            wall, rss, _ = timed([sys.executable, os.path.abspath(__file__), "--open3d-worker", "--input", path,
+                                  "--output", out, "--depth", str(depth), "--bin", "-", "--mesh", "-", "--work", "-"], env)
+            row = {"method": f"open3d-poisson-d{depth}", "points": n, "noisy": noisy, "wall_s": wall,
+                   "peak_rss_mb": rss / 2**20, "threads": args.threads}
+            row.update(quality(args.bin, out, args.mesh, args.samples))
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr)
+    print(json.dumps({"benchmark": "scan_scale_surface", "mesh": args.mesh, "cores": os.cpu_count(), "rows": rows},
+                     indent=2))
+
+
+if __name__ == "__main__":
+    main()

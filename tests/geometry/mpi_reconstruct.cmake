@@ -1,0 +1,32 @@
+# vc3d-reconstruct under mpirun with 2 and 3 ranks writes the same mesh.ply, byte for byte, as one
+# process (bricks of 24 cells, so every rank holds several). Run by CTest when MPI is found.
+# -D TOOL=... -D MPIEXEC=... -D WORK=...
+file(REMOVE_RECURSE ${WORK})
+set(ENV{OMPI_ALLOW_RUN_AS_ROOT} 1)
+set(ENV{OMPI_ALLOW_RUN_AS_ROOT_CONFIRM} 1)
+set(args --resolution 96 --set brick_cells=24 --threads 1 --set images.size=64)
+execute_process(COMMAND ${TOOL} ${args} --output-dir ${WORK}/np1 RESULT_VARIABLE rc ERROR_VARIABLE log)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "one process failed (${rc}): ${log}")
+endif()
+foreach(np 2 3)
+  execute_process(COMMAND ${MPIEXEC} --oversubscribe -np ${np} ${TOOL} ${args} --output-dir ${WORK}/np${np}
+                  RESULT_VARIABLE rc ERROR_VARIABLE log TIMEOUT 300)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "mpirun -np ${np} failed (${rc}): ${log}")
+  endif()
+  execute_process(COMMAND ${CMAKE_COMMAND} -E compare_files ${WORK}/np1/mesh.ply ${WORK}/np${np}/mesh.ply
+                  RESULT_VARIABLE differ)
+  if(NOT differ EQUAL 0)
+    message(FATAL_ERROR "mpirun -np ${np} wrote another mesh than one process")
+  endif()
+  file(READ ${WORK}/np${np}/metrics.json metrics)
+  string(JSON ranks GET "${metrics}" ranks)
+  string(JSON per_rank LENGTH "${metrics}" per_rank)
+  string(JSON boundary GET "${metrics}" boundary_edges)
+  if(NOT ranks EQUAL np OR NOT per_rank EQUAL np)
+    message(FATAL_ERROR "metrics.json records ${ranks} ranks and ${per_rank} per-rank reports; expected ${np}")
+  endif()
+  message(STATUS "np ${np}: same mesh as one process, ${boundary} boundary edges (the scan's holes)")
+endforeach()
+file(REMOVE_RECURSE ${WORK})
