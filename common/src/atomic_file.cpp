@@ -1,4 +1,5 @@
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/deferred_sync.h"
 
 #include <atomic>
 #include <cerrno>
@@ -35,7 +36,22 @@ void sync_path(const std::filesystem::path& path, bool folder) {
   }
 }
 
+std::atomic<int> g_deferred{0};
+
 }  // namespace
+
+DeferredSync::DeferredSync(std::filesystem::path folder) : folder_(std::move(folder)) { ++g_deferred; }
+
+DeferredSync::~DeferredSync() {
+  --g_deferred;
+  const int fd = ::open(folder_.empty() ? "." : folder_.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd >= 0) {
+    ::syncfs(fd);
+    ::close(fd);
+  } else {
+    ::sync();
+  }
+}
 
 void sync_file(const std::filesystem::path& path) { sync_path(path, false); }
 
@@ -63,14 +79,14 @@ void write_atomically(const std::filesystem::path& path,
     if (!fs::exists(tmp)) {
       throw std::runtime_error("writing '" + path.string() + "' produced no file");
     }
-    sync_file(tmp);  // the bytes reach the disk before the name does
+    if (g_deferred.load() == 0) sync_file(tmp);  // the bytes reach the disk before the name does
     fs::rename(tmp, path);
   } catch (...) {
     std::error_code ignored;
     fs::remove(tmp, ignored);
     throw;
   }
-  sync_folder(path.parent_path());  // the rename itself reaches the disk
+  if (g_deferred.load() == 0) sync_folder(path.parent_path());  // the rename reaches the disk
 }
 
 void write_text_atomically(const std::filesystem::path& path, std::string_view contents) {

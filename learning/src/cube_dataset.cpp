@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <fstream>
+#include <optional>
+#include <sstream>
 #include <random>
 #include <stdexcept>
 
@@ -15,6 +18,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/deferred_sync.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/geometry/ply_io.h"
 
 namespace vc3d::learning {
@@ -254,6 +259,9 @@ void write_cube_dataset(const std::filesystem::path& dir, const CubeDatasetOptio
   meta["camera"] = "p_cam = R (p_world - eye); +X left, +Y up, +Z forward; NDC x = focal X / Z";
   std::vector<CubeScene> scenes(static_cast<std::size_t>(o.num_cubes));
   std::exception_ptr error;
+  // One flush for the thousands of images and clouds; meta.json, written last and durably, marks
+  // a complete data set.
+  std::optional<DeferredSync> deferred(std::in_place, dir);
 #pragma omp parallel for schedule(dynamic, 1)
   for (int c = 0; c < o.num_cubes; ++c) {
     try {
@@ -280,6 +288,7 @@ void write_cube_dataset(const std::filesystem::path& dir, const CubeDatasetOptio
       if (!error) error = std::current_exception();
     }
   }
+  deferred.reset();
   if (error) std::rethrow_exception(error);
   for (int c = 0; c < o.num_cubes; ++c) {
     nlohmann::json cams = nlohmann::json::array();
@@ -290,10 +299,49 @@ void write_cube_dataset(const std::filesystem::path& dir, const CubeDatasetOptio
   write_text_atomically(dir / "meta.json", meta.dump(1));
 }
 
+CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir) {
+  const auto path = dir / "meta.json";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string() + ": missing or unreadable (expected vc3d-cubes output)");
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) throw InputError(path.string() + ": malformed JSON");
+  if (!j.is_object() || !j.contains("options") || !j["options"].is_object())
+    throw InputError(path.string() + ": expected an object with an 'options' object");
+  const nlohmann::json& opt = j["options"];
+  CubeDatasetMeta meta;
+  auto number = [&](const char* key, double fallback, double lo, double hi) {
+    if (!opt.contains(key)) return fallback;
+    const nlohmann::json& v = opt[key];
+    if (!v.is_number()) throw InputError(path.string() + ": options." + key + " is not a number");
+    const double x = v.get<double>();
+    if (!(x >= lo && x <= hi))
+      throw InputError(path.string() + ": options." + key + " is " + v.dump() + "; expected " +
+                       std::to_string(lo) + ".." + std::to_string(hi));
+    return x;
+  };
+  auto count = [&](const char* key, int fallback, int lo, int hi) {
+    if (!opt.contains(key)) return fallback;
+    const nlohmann::json& v = opt[key];
+    if (!v.is_number_integer()) throw InputError(path.string() + ": options." + key + " is not an integer");
+    const auto x = v.get<long long>();
+    if (x < lo || x > hi)
+      throw InputError(path.string() + ": options." + key + " is " + std::to_string(x) + "; expected " +
+                       std::to_string(lo) + ".." + std::to_string(hi));
+    return static_cast<int>(x);
+  };
+  meta.focal = number("focal", meta.focal, 1e-6, 1e6);
+  meta.num_cubes = count("num_cubes", meta.num_cubes, 1, 100000);
+  meta.views_per_cube = count("views_per_cube", meta.views_per_cube, 1, 1000);
+  meta.image_size = count("image_size", meta.image_size, 8, 4096);
+  return meta;
+}
+
 std::vector<int> list_cubes(const std::filesystem::path& dir, const std::string& variant) {
   const auto root = dir / variant;
   if (!std::filesystem::is_directory(root))
-    throw std::runtime_error("cube dataset folder " + root.string() + " does not exist");
+    throw InputError("cube dataset folder " + root.string() + " does not exist");
   std::vector<int> cubes;
   for (const auto& e : std::filesystem::directory_iterator(root)) {
     if (!e.is_directory()) continue;
@@ -318,14 +366,14 @@ CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::strin
   for (int c : cubes) {
     const auto folder = dir / variant / std::to_string(c);
     if (!std::filesystem::is_directory(folder))
-      throw std::runtime_error("cube folder " + folder.string() + " does not exist");
+      throw InputError("cube folder " + folder.string() + " does not exist");
     for (int v = 0;; ++v) {
       const auto png = folder / (std::to_string(v) + ".png");
       if (!std::filesystem::exists(png)) break;
       items.push_back({c, v, png, folder / (std::to_string(v) + ".ply")});
     }
   }
-  if (items.empty()) throw std::runtime_error("no views found under " + (dir / variant).string());
+  if (items.empty()) throw InputError("no views found under " + (dir / variant).string());
   const auto K = static_cast<std::int64_t>(items.size());
   std::vector<torch::Tensor> clouds(items.size());
   CubeSamples out;
@@ -337,7 +385,7 @@ CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::strin
   for (std::int64_t k = 0; k < K; ++k) {
     try {
       const cv::Mat bgr = cv::imread(items[k].png.string(), cv::IMREAD_COLOR);
-      if (bgr.empty()) throw std::runtime_error("cannot read image " + items[k].png.string());
+      if (bgr.empty()) throw InputError("cannot read image " + items[k].png.string());
       cv::Mat rgb, small;
       cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
       cv::resize(rgb, small, cv::Size(image_size, image_size), 0, 0, cv::INTER_AREA);
@@ -358,7 +406,7 @@ CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::strin
   if (error) std::rethrow_exception(error);
   for (std::int64_t k = 1; k < K; ++k)
     if (clouds[k].size(0) != clouds[0].size(0))
-      throw std::runtime_error("cloud " + items[k].ply.string() + " has " + std::to_string(clouds[k].size(0)) +
+      throw InputError("cloud " + items[k].ply.string() + " has " + std::to_string(clouds[k].size(0)) +
                                " points; expected " + std::to_string(clouds[0].size(0)) + " like the others");
   out.points = torch::stack(clouds);
   return out;

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -20,7 +21,11 @@
 #include <torch/serialize.h>
 #include <torch/utils.h>
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/input_error.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/f_score.h"
@@ -70,6 +75,144 @@ nlohmann::json to_json(const EvalMetrics& m) {
   return {{"own_loss", m.own_loss}, {"chamfer", m.chamfer}, {"hausdorff", m.hausdorff}, {"fscore", m.fscore}};
 }
 
+nlohmann::json record_to_json(const EpochRecord& r) {
+  return {{"epoch", r.epoch}, {"evaluated", r.evaluated}, {"train_loss", r.train_loss},
+          {"grad_fraction", r.grad_fraction}, {"eval", to_json(r.eval)}, {"seconds", r.seconds}};
+}
+
+EpochRecord record_from_json(const nlohmann::json& j) {
+  EpochRecord r;
+  r.epoch = j.at("epoch").get<int>();
+  r.evaluated = j.at("evaluated").get<bool>();
+  r.train_loss = j.at("train_loss").get<double>();
+  r.grad_fraction = j.at("grad_fraction").get<double>();
+  const auto& e = j.at("eval");
+  r.eval.own_loss = e.at("own_loss").get<double>();
+  r.eval.chamfer = e.at("chamfer").get<double>();
+  r.eval.hausdorff = e.at("hausdorff").get<double>();
+  r.eval.fscore = e.at("fscore").get<double>();
+  r.seconds = j.at("seconds").get<double>();
+  return r;
+}
+
+constexpr const char* kCheckpointFormat = "vc3d points checkpoint 1";
+
+// The options a resumed run must share with the one that wrote the checkpoint.
+std::string describe(const TrainOptions& o) {
+  std::ostringstream s;
+  s << std::setprecision(17) << "loss=" << o.loss << " epochs=" << o.epochs << " batch_size=" << o.batch_size
+    << " learning_rate=" << o.learning_rate << " lr_decay=" << o.lr_decay << " seed=" << o.seed
+    << " eval_every=" << o.eval_every << " fscore_threshold=" << o.fscore_threshold;
+  return s.str();
+}
+
+// The in-progress position of train_image_to_points.
+struct LoopState {
+  int epoch = 1;
+  std::int64_t next = 0;     // next position in `order`
+  torch::Tensor order;       // the epoch's permutation; undefined before it is drawn
+  double loss_sum = 0, frac_sum = 0;
+  int steps = 0;
+  std::vector<EpochRecord> history;
+};
+
+void save_state(const std::filesystem::path& path, ImageToPoints& model, torch::optim::Adam& optimizer,
+                const TrainOptions& o, const LoopState& st) {
+  torch::serialize::OutputArchive ar;
+  model->save(ar);  // the module's own keys at the top: torch::load(model, path) reads them
+  ar.write("vc3d_format", c10::IValue(std::string(kCheckpointFormat)));
+  ar.write("vc3d_options", c10::IValue(describe(o)));
+  torch::serialize::OutputArchive optim;
+  optimizer.save(optim);
+  ar.write("vc3d_optimizer", optim);
+  ar.write("vc3d_epoch", torch::tensor({static_cast<std::int64_t>(st.epoch)}, torch::kLong));
+  ar.write("vc3d_next", torch::tensor({st.next}, torch::kLong));
+  ar.write("vc3d_order", st.order.defined() ? st.order : torch::empty({0}, torch::kLong));
+  ar.write("vc3d_sums", torch::tensor({st.loss_sum, st.frac_sum, static_cast<double>(st.steps)}, torch::kDouble));
+  ar.write("vc3d_rng", at::detail::getDefaultCPUGenerator().get_state());
+  nlohmann::json hist = nlohmann::json::array();
+  for (const auto& r : st.history) hist.push_back(record_to_json(r));
+  ar.write("vc3d_history", c10::IValue(hist.dump()));
+  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+}
+
+torch::serialize::InputArchive open_state(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(path.string());
+    c10::IValue format;
+    ar.read("vc3d_format", format);
+    if (!format.isString() || format.toStringRef() != kCheckpointFormat) throw std::runtime_error("format");
+  } catch (const std::exception& e) {
+    throw InputError(path.string() + ": not a resumable vc3d-points checkpoint (" +
+                     std::string(e.what()).substr(0, 120) + ")");
+  }
+  return ar;
+}
+
+// Reads the loop position and history (not the weights, optimiser or generator).
+LoopState read_loop_state(torch::serialize::InputArchive& ar, const std::filesystem::path& path) {
+  LoopState st;
+  try {
+    torch::Tensor epoch, next, sums;
+    ar.read("vc3d_epoch", epoch);
+    ar.read("vc3d_next", next);
+    ar.read("vc3d_order", st.order);
+    ar.read("vc3d_sums", sums);
+    st.epoch = static_cast<int>(epoch.item<std::int64_t>());
+    st.next = next.item<std::int64_t>();
+    if (st.order.numel() == 0) st.order = torch::Tensor();
+    if (sums.numel() != 3) throw std::runtime_error("sums");
+    sums = sums.to(torch::kDouble);
+    st.loss_sum = sums[0].item<double>();
+    st.frac_sum = sums[1].item<double>();
+    st.steps = static_cast<int>(sums[2].item<double>());
+    c10::IValue hist;
+    ar.read("vc3d_history", hist);
+    if (!hist.isString()) throw std::runtime_error("history");
+    const auto j = nlohmann::json::parse(hist.toStringRef());
+    if (!j.is_array()) throw std::runtime_error("history");
+    for (const auto& r : j) st.history.push_back(record_from_json(r));
+  } catch (const std::exception& e) {
+    throw InputError(path.string() + ": corrupt checkpoint (" + std::string(e.what()).substr(0, 160) + ")");
+  }
+  if (st.epoch < 1 || st.next < 0 || st.steps < 0 || st.history.size() != static_cast<std::size_t>(st.epoch - 1))
+    throw InputError(path.string() + ": corrupt checkpoint (epoch " + std::to_string(st.epoch) + " with " +
+                     std::to_string(st.history.size()) + " epochs of history)");
+  return st;
+}
+
+// Restores a whole state written by save_state with the same options.
+LoopState load_state(const std::filesystem::path& path, ImageToPoints& model, torch::optim::Adam& optimizer,
+                     const TrainOptions& o, std::int64_t K) {
+  auto ar = open_state(path);
+  c10::IValue options;
+  ar.read("vc3d_options", options);
+  if (!options.isString() || options.toStringRef() != describe(o))
+    throw InputError(path.string() + ": written with other training options (" +
+                     (options.isString() ? options.toStringRef() : std::string("?")) + "; this run has " + describe(o) +
+                     "); resume with the same config");
+  LoopState st = read_loop_state(ar, path);
+  if (st.order.defined() && (st.order.dim() != 1 || st.order.size(0) != K || st.next > K))
+    throw InputError(path.string() + ": its batch order covers " + std::to_string(st.order.numel()) +
+                     " views; this run trains " + std::to_string(K));
+  try {
+    model->load(ar);
+    torch::serialize::InputArchive optim;
+    ar.read("vc3d_optimizer", optim);
+    optimizer.load(optim);
+    torch::Tensor rng;
+    ar.read("vc3d_rng", rng);
+    at::Generator generator = at::detail::getDefaultCPUGenerator();
+    generator.set_state(rng);
+  } catch (const std::exception& e) {
+    throw InputError(path.string() + ": corrupt checkpoint or another architecture (" +
+                     std::string(e.what()).substr(0, 160) + ")");
+  }
+  return st;
+}
+
 // Draws a cloud in camera coordinates into a C x C BGR cell (z-buffered 2x2 splats).
 cv::Mat draw_cloud(const torch::Tensor& pts, double focal, int C, const cv::Vec3b& near_colour) {
   cv::Mat img(C, C, CV_8UC3, cv::Scalar(0, 0, 0));
@@ -98,12 +241,8 @@ cv::Mat draw_cloud(const torch::Tensor& pts, double focal, int C, const cv::Vec3
 }
 
 double read_focal(const std::filesystem::path& data_dir) {
-  const auto meta = data_dir / "meta.json";
-  if (!std::filesystem::exists(meta)) return 2.5;  // the generator's default
-  std::ifstream in(meta);
-  const auto j = nlohmann::json::parse(in, nullptr, false);
-  if (j.is_discarded() || !j.contains("options")) return 2.5;
-  return j["options"].value("focal", 2.5);
+  if (!std::filesystem::exists(data_dir / "meta.json")) return CubeDatasetMeta{}.focal;  // the generator's default
+  return read_cube_meta(data_dir).focal;
 }
 
 }  // namespace
@@ -159,10 +298,17 @@ EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor&
   return m;
 }
 
+PointsCheckpointInfo read_points_checkpoint(const std::filesystem::path& path) {
+  auto ar = open_state(path);
+  LoopState st = read_loop_state(ar, path);
+  return PointsCheckpointInfo{st.epoch, st.next, std::move(st.history)};
+}
+
 std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeSamples& train,
                                                const torch::Tensor& eval_images, const torch::Tensor& eval_target,
                                                const torch::Tensor& eval_clean, const TrainOptions& o,
-                                               const std::function<void(const EpochRecord&)>& on_epoch) {
+                                               const std::function<void(const EpochRecord&)>& on_epoch,
+                                               const TrainCheckpoint& checkpoint) {
   validate(o);
   const int64_t K = train.images.size(0);
   if (train.points.size(0) != K || K < 2)
@@ -170,23 +316,36 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
                                 std::to_string(train.points.size(0)) + " clouds; expected equal counts >= 2");
   if (eval_images.size(0) != eval_target.size(0) || eval_images.size(0) != eval_clean.size(0))
     throw std::invalid_argument("eval: images, targets and clean clouds differ in count");
+  const bool checkpoints = !checkpoint.path.empty();
+  if (checkpoints && checkpoint.every_epochs < 1)
+    throw std::invalid_argument("checkpoint.every_epochs is " + std::to_string(checkpoint.every_epochs) +
+                                "; expected >= 1");
+  if (checkpoint.resume && !checkpoints) throw std::invalid_argument("resume needs a checkpoint path");
   torch::manual_seed(o.seed);
   model->set_center(train.points.mean(std::vector<int64_t>{0, 1}));
   torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(o.learning_rate));
-  std::vector<EpochRecord> history;
+  LoopState st;
+  if (checkpoint.resume) st = load_state(checkpoint.path, model, optimizer, o, K);
+  // A signal stops the loop after its step (only when there is somewhere to save the state).
+  std::optional<vc3d::InterruptibleScope> interruptible;
+  if (checkpoints) interruptible.emplace();
   model->train();
-  for (int epoch = 1; epoch <= o.epochs; ++epoch) {
+  for (; st.epoch <= o.epochs; ++st.epoch) {
+    const int epoch = st.epoch;
     const auto start = Clock::now();
     double lr = o.learning_rate;
     if (epoch > static_cast<int>(0.6 * o.epochs)) lr *= o.lr_decay;
     if (epoch > static_cast<int>(0.85 * o.epochs)) lr *= o.lr_decay;
     for (auto& group : optimizer.param_groups())
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-    const torch::Tensor order = torch::randperm(K, torch::kLong);
-    double loss_sum = 0, frac_sum = 0;
-    int steps = 0;
-    for (int64_t i = 0; i + 1 < K; i += o.batch_size) {  // a last batch of 1 is skipped (BatchNorm)
-      const torch::Tensor idx = order.slice(0, i, std::min<int64_t>(K, i + o.batch_size));
+    if (!st.order.defined()) {
+      st.order = torch::randperm(K, torch::kLong);
+      st.next = 0;
+      st.loss_sum = st.frac_sum = 0;
+      st.steps = 0;
+    }
+    for (int64_t& i = st.next; i + 1 < K;) {  // a last batch of 1 is skipped (BatchNorm)
+      const torch::Tensor idx = st.order.slice(0, i, std::min<int64_t>(K, i + o.batch_size));
       const torch::Tensor images = train.images.index_select(0, idx);
       const torch::Tensor target = train.points.index_select(0, idx);
       torch::Tensor pred = model->forward(images);
@@ -195,24 +354,51 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
       optimizer.zero_grad();
       loss.backward();
       optimizer.step();
-      loss_sum += loss.item<double>();
-      frac_sum += (pred.grad().abs().sum(-1) > 0).to(torch::kDouble).mean().item<double>();
-      ++steps;
+      st.loss_sum += loss.item<double>();
+      st.frac_sum += (pred.grad().abs().sum(-1) > 0).to(torch::kDouble).mean().item<double>();
+      ++st.steps;
+      i += o.batch_size;
+      if (checkpoints && vc3d::interrupt_requested()) {
+        save_state(checkpoint.path, model, optimizer, o, st);
+        throw vc3d::Interrupted(vc3d::interrupt_signal(),
+                                "interrupted at epoch " + std::to_string(epoch) + ", step " +
+                                    std::to_string(st.steps) + "; checkpoint saved to " +
+                                    checkpoint.path.string());
+      }
     }
     EpochRecord rec;
     rec.epoch = epoch;
-    rec.train_loss = loss_sum / steps;
-    rec.grad_fraction = frac_sum / steps;
+    rec.train_loss = st.loss_sum / std::max(st.steps, 1);
+    rec.grad_fraction = st.frac_sum / std::max(st.steps, 1);
     if (epoch % o.eval_every == 0 || epoch == o.epochs || epoch == 1)
       rec.eval = evaluate_predictions(predict(model, eval_images), eval_target, eval_clean, o.loss, o.fscore_threshold);
     else
-      rec.eval = history.back().eval;  // carried over; `evaluated` tells which epochs were measured
+      rec.eval = st.history.back().eval;  // carried over; `evaluated` tells which epochs were measured
     rec.evaluated = epoch % o.eval_every == 0 || epoch == o.epochs || epoch == 1;
     rec.seconds = seconds_since(start);
-    history.push_back(rec);
+    st.history.push_back(rec);
+    st.order = torch::Tensor();  // the next epoch draws its own order
+    if (checkpoints && (epoch % checkpoint.every_epochs == 0 || epoch == o.epochs)) {
+      LoopState next = st;
+      next.epoch = epoch + 1;
+      next.next = 0;
+      next.loss_sum = next.frac_sum = 0;
+      next.steps = 0;
+      save_state(checkpoint.path, model, optimizer, o, next);
+    }
     if (on_epoch) on_epoch(rec);
+    if (checkpoints && vc3d::interrupt_requested() && epoch < o.epochs) {
+      LoopState next = st;
+      next.epoch = epoch + 1;
+      next.next = 0;
+      next.loss_sum = next.frac_sum = 0;
+      next.steps = 0;
+      save_state(checkpoint.path, model, optimizer, o, next);
+      throw vc3d::Interrupted(vc3d::interrupt_signal(), "interrupted after epoch " + std::to_string(epoch) +
+                                                            "; checkpoint saved to " + checkpoint.path.string());
+    }
   }
-  return history;
+  return st.history;
 }
 
 MeanShape mean_shape_baseline(const torch::Tensor& train_points, int num_points, int steps, std::uint64_t seed) {
@@ -240,8 +426,7 @@ MeanShape mean_shape_baseline(const torch::Tensor& train_points, int num_points,
   return out;
 }
 
-PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesystem::path& out) {
-  const auto start = Clock::now();
+void validate(const PointsRunOptions& o) {
   if (o.variant != "clean" && o.variant != "noisy")
     throw std::invalid_argument("variant is '" + o.variant + "'; expected clean or noisy");
   if (o.checkpoint_every < 1)
@@ -249,7 +434,15 @@ PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesy
   if (o.grid_views < 0 || o.grid_views > 64)
     throw std::invalid_argument("grid_views is " + std::to_string(o.grid_views) + "; expected 0..64");
   validate(o.train);
-  ImageToPoints model(o.model);  // validates the architecture before any data is read
+  ImageToPoints model(o.model);  // validates the architecture
+  split_cubes(list_cubes(o.data_dir, "clean"), o.split);
+}
+
+PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesystem::path& out) {
+  const auto start = Clock::now();
+  validate(o);
+  torch::manual_seed(o.train.seed);  // the initialisation is the seed's, whatever ran before
+  ImageToPoints model(o.model);
   const auto [train_cubes, eval_cubes] = split_cubes(list_cubes(o.data_dir, "clean"), o.split);
   const int S = o.model.image_size;
   const CubeSamples train = load_cube_samples(o.data_dir, o.variant, train_cubes, S);
@@ -263,16 +456,16 @@ PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesy
   std::ostringstream csv;
   csv << "epoch,evaluated,train_loss,grad_fraction,eval_own_loss,eval_chamfer,eval_hausdorff,eval_fscore,seconds\n";
   nlohmann::json hist = nlohmann::json::array();
+  const std::filesystem::path checkpoint_path = out / "checkpoint.pt";
+  bool logging = false;  // on_epoch also replays a resumed run's earlier epochs, without writing
   auto on_epoch = [&](const EpochRecord& r) {
     csv << r.epoch << ',' << (r.evaluated ? 1 : 0) << ',' << fmt(r.train_loss, 8) << ',' << fmt(r.grad_fraction, 6) << ',' << fmt(r.eval.own_loss, 8)
         << ',' << fmt(r.eval.chamfer, 8) << ',' << fmt(r.eval.hausdorff, 8) << ',' << fmt(r.eval.fscore, 6) << ','
         << fmt(r.seconds, 4) << '\n';
-    hist.push_back({{"epoch", r.epoch}, {"evaluated", r.evaluated}, {"train_loss", r.train_loss}, {"grad_fraction", r.grad_fraction},
-                    {"eval", to_json(r.eval)}, {"seconds", r.seconds}});
+    hist.push_back(record_to_json(r));
+    if (!logging) return;
     write_text_atomically(out / "history.csv", csv.str());
     write_text_atomically(out / "history.json", hist.dump(1));
-    if (r.epoch % o.checkpoint_every == 0 || r.epoch == o.train.epochs)
-      write_atomically(out / "checkpoint.pt", [&](const std::filesystem::path& tmp) { torch::save(model, tmp.string()); });
     std::cerr << "vc3d-points: " << o.variant << "/" << o.train.loss << " epoch " << r.epoch << "/" << o.train.epochs
               << " train " << fmt(r.train_loss);
     if (r.evaluated)
@@ -280,9 +473,15 @@ PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesy
                 << " F " << fmt(r.eval.fscore, 3);
     std::cerr << " (" << fmt(r.seconds, 3) << " s)\n";
   };
+  if (o.resume) {
+    const PointsCheckpointInfo info = read_points_checkpoint(checkpoint_path);
+    for (const auto& r : info.history) on_epoch(r);
+    std::cerr << "vc3d-points: resuming at epoch " << info.epoch << " (view " << info.next_view << " of its order)\n";
+  }
+  logging = true;
   PointsRunResult result;
   result.history = train_image_to_points(model, train, eval_clean.images, eval_target.points, eval_clean.points,
-                                         o.train, on_epoch);
+                                         o.train, on_epoch, TrainCheckpoint{checkpoint_path, o.checkpoint_every, o.resume});
   result.final_eval = result.history.back().eval;
 
   // Predictions of grid_views evaluation views spread over the evaluation set.

@@ -8,16 +8,16 @@ out="$VC3D_OUT/render"
 mkdir -p "$out"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --output-dir "$out/box" \
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --overwrite --output-dir "$out/box" \
     --set 'data.image_size=[128,128]' --set output.n_views=8 --set sampler.n_pts_per_ray=32
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --output-dir "$out/train_box" \
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --overwrite --output-dir "$out/train_box" \
     --set training.num_epochs=30 --set training.batch_size=2048 --set training.lr=0.01 --set output.n_views=4
 else
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --output-dir "$out/box"
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/sphere.yaml" --output-dir "$out/sphere"
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/box.yaml" --overwrite --output-dir "$out/box"
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/sphere.yaml" --overwrite --output-dir "$out/sphere"
   # The course's fit (1000 epochs at lr 5e-4) takes minutes; 100 epochs at lr 1e-2 reach the
   # same box within 0.005 (docs/rendering.md).
-  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --output-dir "$out/train_box" \
+  "$VC3D_BIN/vc3d-render" --config "$root/configs/train_box.yaml" --overwrite --output-dir "$out/train_box" \
     --set training.num_epochs=100 --set training.batch_size=2048 --set training.lr=0.01
 fi
 cat "$out/"*/scene.json >&2

@@ -8,5 +8,5 @@ out="$VC3D_OUT/nerf"
 mkdir -p "$out"
 views=20
 if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then views=5; fi
-"$VC3D_BIN/vc3d-nerf" render --config configs/nerf_lego_fast.yaml --views "$views" --output-dir "$out"
+"$VC3D_BIN/vc3d-nerf" render --config configs/nerf_lego_fast.yaml --views "$views" --overwrite --output-dir "$out"
 echo "nerf: wrote $out/render_nerf.gif ($views frames)" >&2

@@ -10,9 +10,9 @@ cubes=40 train=30 eval=10 epochs=8
 if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then
   cubes=24 train=12 eval=12 epochs=3
 fi
-"$VC3D_BIN/vc3d-cubes" --output-dir "$out/cubes" --num-cubes "$cubes"
+"$VC3D_BIN/vc3d-cubes" --overwrite --output-dir "$out/cubes" --num-cubes "$cubes"
 for loss in chamfer hausdorff; do
-  "$VC3D_BIN/vc3d-points" train --config configs/points.yaml --data "$out/cubes" --variant clean \
+  "$VC3D_BIN/vc3d-points" train --overwrite --config configs/points.yaml --data "$out/cubes" --variant clean \
     --loss "$loss" --output-dir "$out/clean_$loss" --threads 1 \
     --set split.train_cubes=$train --set split.eval_cubes=$eval \
     --set train.epochs=$epochs --set train.eval_every=$epochs

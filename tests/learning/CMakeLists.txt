@@ -1,6 +1,6 @@
 vc3d_add_test_suite(vc3d_learning_tests
   SOURCES main.cpp point_distances_test.cpp cube_dataset_test.cpp training_test.cpp
-  LIBS vc3d::learning torch
+  LIBS vc3d::learning vc3d::common torch
   SUITES nearest_neighbors chamfer hausdorff f_score bad_input cube_dataset training tools)
 # The tools suite runs the executables.
 foreach(tool vc3d-cubes vc3d-points)

@@ -5,11 +5,22 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <thread>
+
+#include <csignal>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <ATen/Parallel.h>
+#include <torch/serialize.h>
 
 #include <torch/types.h>
 
 #include "compare_tensor.h"
 #include "vc3d/learning/chamfer_distance.h"
+#include "vc3d/common/input_error.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/learning/points_training.h"
 
 namespace vl = vc3d::learning;
@@ -44,6 +55,34 @@ vl::PointsRunOptions tiny_run(const std::filesystem::path& data) {
   o.train.batch_size = 4;
   o.grid_views = 2;
   return o;
+}
+
+// Flattened parameters and buffers of a model.
+torch::Tensor flat_state(vl::ImageToPoints& model) {
+  std::vector<torch::Tensor> parts;
+  for (const auto& p : model->parameters()) parts.push_back(p.detach().flatten().to(torch::kDouble));
+  for (const auto& b : model->buffers()) parts.push_back(b.detach().flatten().to(torch::kDouble));
+  return torch::cat(parts);
+}
+
+// Starts `command` through /bin/sh (exec, so the PID is the tool's); stdout and stderr to `log`.
+pid_t spawn(const std::string& command, const std::filesystem::path& log) {
+  const std::string line = "exec " + command + " > " + log.string() + " 2>&1";
+  const char* argv[] = {"/bin/sh", "-c", line.c_str(), nullptr};
+  pid_t pid = 0;
+  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) return -1;
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 int run(const std::string& cmd) {
@@ -166,6 +205,109 @@ BOOST_AUTO_TEST_CASE(run_writes_logs_checkpoint_clouds_and_grid) {
   std::filesystem::remove_all(out);
 }
 
+BOOST_AUTO_TEST_CASE(interrupted_training_resumes_to_the_uninterrupted_parameters) {
+  // One thread: the documented bit-for-bit case. The flag is raised from another thread at an
+  // arbitrary step (a real signal does the same); wherever it lands, the resumed run must end
+  // with the parameters and history of the run that was never stopped.
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  const auto data = temp_dir("resume_data"), out = temp_dir("resume_out");
+  vl::write_cube_dataset(data, tiny_data());
+  const auto clean = vl::load_cube_samples(data, "clean", {0, 1, 2, 3}, 16);
+  vl::TrainOptions o;
+  o.epochs = 4;
+  o.batch_size = 2;  // 6 steps per epoch over the 12 views
+  auto opts = tiny_run(data).model;
+  auto train = [&](const vl::TrainCheckpoint& ck) {
+    torch::manual_seed(3);
+    vl::ImageToPoints model(opts);
+    const auto history = vl::train_image_to_points(model, clean, clean.images, clean.points, clean.points, o, {}, ck);
+    return std::make_pair(flat_state(model), history);
+  };
+  std::filesystem::create_directories(out);
+  const auto [reference, reference_history] = train({out / "reference.pt", 1, false});
+  const auto path = out / "checkpoint.pt";
+  for (int stop_epoch : {1, 3}) {  // stopped between epochs (the flag raised in on_epoch)
+    vc3d::clear_interrupt();
+    std::filesystem::remove(path);
+    bool interrupted = false;
+    try {
+      torch::manual_seed(3);
+      vl::ImageToPoints model(opts);
+      vl::train_image_to_points(model, clean, clean.images, clean.points, clean.points, o,
+                                [&](const vl::EpochRecord& r) {
+                                  if (r.epoch == stop_epoch) vc3d::request_interrupt(SIGTERM);
+                                },
+                                {path, 10, false});
+    } catch (const vc3d::Interrupted& e) {
+      interrupted = true;
+      BOOST_TEST(e.exit_code() == 143);
+      BOOST_TEST(std::string(e.what()).find(path.string()) != std::string::npos, e.what());
+    }
+    vc3d::clear_interrupt();
+    BOOST_TEST_REQUIRE(interrupted);
+    const auto info = vl::read_points_checkpoint(path);
+    BOOST_TEST(info.epoch == stop_epoch + 1);
+    BOOST_TEST(info.history.size() == static_cast<std::size_t>(stop_epoch));
+    const auto [resumed, history] = train({path, 10, true});
+    BOOST_TEST(torch::equal(resumed, reference), "stopped after epoch " << stop_epoch);
+    BOOST_TEST_REQUIRE(history.size() == reference_history.size());
+    for (std::size_t e = 0; e < history.size(); ++e) BOOST_TEST(history[e].train_loss == reference_history[e].train_loss);
+  }
+  // Mid-epoch: the flag raised by another thread while steps run.
+  {
+    std::filesystem::remove(path);
+    std::thread raiser([] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      vc3d::request_interrupt(SIGINT);
+    });
+    bool interrupted = false;
+    try {
+      train({path, 10, false});
+    } catch (const vc3d::Interrupted& e) {
+      interrupted = true;
+      BOOST_TEST(e.exit_code() == 130);
+    }
+    raiser.join();
+    vc3d::clear_interrupt();
+    if (interrupted) {  // (a very fast machine could finish in 30 ms; then nothing to resume)
+      const auto [resumed, history] = train({path, 10, true});
+      BOOST_TEST(torch::equal(resumed, reference));
+    }
+  }
+  // The checkpoint also loads as a plain model archive, and other options are refused.
+  vl::ImageToPoints plain(opts);
+  BOOST_CHECK_NO_THROW(torch::load(plain, path.string()));
+  o.learning_rate = 0.5;
+  BOOST_CHECK_THROW(train({path, 10, true}), vc3d::InputError);
+  std::ofstream(out / "garbage.pt") << "not a checkpoint";
+  BOOST_CHECK_THROW(vl::read_points_checkpoint(out / "garbage.pt"), vc3d::InputError);
+  at::set_num_threads(threads);
+  std::filesystem::remove_all(data);
+  std::filesystem::remove_all(out);
+}
+
+BOOST_AUTO_TEST_CASE(cube_meta_is_read_and_checked) {
+  const auto data = temp_dir("meta");
+  auto o = tiny_data();
+  o.num_cubes = 1;
+  o.views_per_cube = 1;
+  o.focal = 2.0;
+  vl::write_cube_dataset(data, o);
+  const auto meta = vl::read_cube_meta(data);
+  BOOST_TEST(meta.focal == 2.0);
+  BOOST_TEST(meta.image_size == 32);
+  std::ofstream(data / "meta.json") << R"({"options": {"focal": "wide"}})";
+  BOOST_CHECK_THROW(vl::read_cube_meta(data), vc3d::InputError);
+  std::ofstream(data / "meta.json") << R"({"options": 3})";
+  BOOST_CHECK_THROW(vl::read_cube_meta(data), vc3d::InputError);
+  std::ofstream(data / "meta.json") << R"({"options": {"num_cubes": -1}})";
+  BOOST_CHECK_THROW(vl::read_cube_meta(data), vc3d::InputError);
+  std::ofstream(data / "meta.json") << "[1, 2";
+  BOOST_CHECK_THROW(vl::read_cube_meta(data), vc3d::InputError);
+  std::filesystem::remove_all(data);
+}
+
 BOOST_AUTO_TEST_SUITE_END()
 
 BOOST_AUTO_TEST_SUITE(tools)
@@ -193,6 +335,65 @@ BOOST_AUTO_TEST_CASE(cubes_and_points_exit_codes) {
   BOOST_TEST(run(bin + "/vc3d-points train --config " + cfg + " --data " + out.string() +
                  " --output-dir " + (out / "run").string()) == 2);
   std::filesystem::remove_all(out);
+}
+
+BOOST_AUTO_TEST_CASE(counts_must_be_positive_and_failed_runs_write_nothing) {
+  const std::string bin = VC3D_BIN_DIR;
+  const auto out = temp_dir("counts");
+  for (const std::string bad : {"--num-cubes -1", "--num-cubes 0", "--set cubes.num_cubes=0", "--set cubes.views_per_cube=-2",
+                                "--set cubes.points_per_view=0", "--seed -1", "--threads -3"}) {
+    BOOST_TEST(run(bin + "/vc3d-cubes --output-dir " + out.string() + " " + bad) == 2, bad);
+    BOOST_TEST(!std::filesystem::exists(out), bad);  // not even the folder
+  }
+  const auto log = temp_dir("counts_log");
+  std::system((bin + "/vc3d-cubes --threads -3 --output-dir " + out.string() + " 2> " + log.string()).c_str());
+  const std::string text = read_text(log);
+  BOOST_TEST(text.find("expected an integer from 0 to 1024") != std::string::npos, text);
+  BOOST_TEST(text.find("e+") == std::string::npos, text);
+  std::filesystem::remove(log);
+  BOOST_TEST(run(bin + "/vc3d-cubes --version") == 0);
+}
+
+BOOST_AUTO_TEST_CASE(sigterm_saves_a_checkpoint_and_resume_matches_an_uninterrupted_run) {
+  const std::string bin = VC3D_BIN_DIR;
+  const auto data = temp_dir("sig_data"), a = temp_dir("sig_a"), b = temp_dir("sig_b");
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-cubes --output-dir " + data.string() +
+                         " --num-cubes 3 --set cubes.views_per_cube=8 --set cubes.image_size=32 --set cubes.points_per_view=64") == 0);
+  const std::string cfg = std::string(VC3D_SOURCE_DIR) + "/configs/points.yaml";
+  const std::string args = " --config " + cfg + " --data " + data.string() +
+                           " --threads 1 --set split.train_cubes=2 --set split.eval_cubes=1 --set model.image_size=16"
+                           " --set model.channels=4 --set model.feature_dim=16 --set model.num_points=64"
+                           " --set train.epochs=30 --set train.batch_size=2 --set train.eval_every=10"
+                           " --set output.checkpoint_every=1 --set output.grid_views=1";
+  // Reference: never interrupted.
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-points train" + args + " --output-dir " + a.string()) == 0);
+  // Stopped by SIGTERM once its first checkpoint exists.
+  const auto log = temp_dir("sig_log");
+  const pid_t pid = spawn(bin + "/vc3d-points train" + args + " --output-dir " + b.string(), log);
+  BOOST_TEST_REQUIRE(pid > 0);
+  for (int i = 0; i < 2000 && !std::filesystem::exists(b / "checkpoint.pt"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ::kill(pid, SIGTERM);
+  const int code = wait_exit(pid);
+  const std::string text = read_text(log);
+  BOOST_TEST(code == 143, text);
+  BOOST_TEST(text.find("checkpoint saved to " + (b / "checkpoint.pt").string()) != std::string::npos, text);
+  BOOST_TEST(text.find("resume with: vc3d-points train") != std::string::npos, text);
+  BOOST_TEST(!std::filesystem::exists(b / ".vc3d.lock"));
+  BOOST_TEST(!std::filesystem::exists(b / "metrics.json"));
+  const auto info = vl::read_points_checkpoint(b / "checkpoint.pt");  // loadable
+  BOOST_TEST(info.epoch <= 30);
+  // Without --resume or --overwrite the folder is refused; --resume finishes the run.
+  BOOST_TEST(run(bin + "/vc3d-points train" + args + " --output-dir " + b.string()) == 2);
+  BOOST_TEST(run(bin + "/vc3d-points train" + args + " --output-dir " + b.string() + " --resume") == 0);
+  auto model_opts = tiny_run(data).model;
+  model_opts.num_points = 64;
+  vl::ImageToPoints ma(model_opts), mb(model_opts);
+  torch::load(ma, (a / "checkpoint.pt").string());
+  torch::load(mb, (b / "checkpoint.pt").string());
+  BOOST_TEST(torch::equal(flat_state(ma), flat_state(mb)));
+  BOOST_TEST(read_text(a / "history.csv").size() > 0);
+  for (const auto& d : {data, a, b, log}) std::filesystem::remove_all(d);
 }
 
 BOOST_AUTO_TEST_SUITE_END()

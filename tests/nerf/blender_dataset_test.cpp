@@ -6,6 +6,7 @@
 
 #include "compare_tensor.h"
 #include "fixture.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/nerf/blender_dataset.h"
 #include "vc3d/rendering/rays.h"
@@ -115,6 +116,25 @@ BOOST_AUTO_TEST_CASE(errors_name_the_problem) {
   rn::BlenderOptions bad = o;
   bad.width = 0;
   BOOST_CHECK_THROW(rn::validate(bad), std::invalid_argument);
+}
+
+BOOST_AUTO_TEST_CASE(linked_folders_load_and_paths_are_judged_on_their_text) {
+  // train/ is a symbolic link to a folder elsewhere, as people link large data sets.
+  TempDir elsewhere("vc3d_blender_elsewhere"), dir("vc3d_blender_linked");
+  write_two_views(elsewhere.path);
+  fs::create_directory_symlink(elsewhere.path / "train", dir.path / "train");
+  fs::copy_file(elsewhere.path / "transforms_train.json", dir.path / "transforms_train.json");
+  rn::BlenderOptions o;
+  o.width = o.height = 4;
+  BOOST_TEST(rn::load_blender_split(dir.path, "train", o).images.size(0) == 2);
+  // A ".." that stays inside is fine; one that climbs out is refused, as is an absolute path.
+  write_two_views(dir.path / "x", "./train/../train/b");
+  BOOST_TEST(rn::load_blender_split(dir.path / "x", "train", o).images.size(0) == 2);
+  for (const std::string bad : {"train/../../b", "../x/train/b", "/tmp/b"}) {
+    write_two_views(dir.path / "y", bad);
+    BOOST_CHECK_EXCEPTION(rn::load_blender_split(dir.path / "y", "train", o), vc3d::InputError,
+                          [&](const vc3d::InputError& e) { return std::string(e.what()).find(bad) != std::string::npos; });
+  }
 }
 
 BOOST_AUTO_TEST_SUITE_END()

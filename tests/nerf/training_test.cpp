@@ -1,8 +1,15 @@
 // Training on a fixture rendered with the project's renderer: a two-step smoke test of both
 // recipes (configs/nerf_lego.yaml, configs/nerf_lego_fast.yaml), resume equivalence, checkpoint
 // errors, and the tool's exit codes on bad input.
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <thread>
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <boost/test/unit_test.hpp>
 #include <omp.h>
@@ -50,6 +57,26 @@ std::unique_ptr<rn::NerfTrainer> make_trainer(const vc3d::tools::nerf::NerfRecip
   return std::make_unique<rn::NerfTrainer>(rn::make_field(r.field), r.sampler, r.occupancy, r.train,
                                            train.images.reshape({-1, 3}), o, d,
                                            vc3d::tools::nerf::background_tensor(r));
+}
+
+// Starts `command` through /bin/sh (exec, so the PID is the tool's); stdout and stderr to `log`.
+pid_t spawn(const std::string& command, const fs::path& log) {
+  const std::string line = "exec " + command + " > " + log.string() + " 2>&1";
+  const char* argv[] = {"/bin/sh", "-c", line.c_str(), nullptr};
+  pid_t pid = 0;
+  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) return -1;
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 torch::Tensor flat_parameters(rn::RadianceField& f) {
@@ -181,6 +208,64 @@ BOOST_AUTO_TEST_CASE(tool_exits_2_on_bad_input) {
   BOOST_TEST(run("render --config " + config + " --checkpoint " + (dir.path / "bad.pt").string() + " --output-dir " + out) == 2);
   BOOST_TEST(!fs::exists(dir.path / "out" / "render_nerf.gif"));
   BOOST_TEST(run("render --help") == 0);
+}
+
+BOOST_AUTO_TEST_CASE(sigterm_saves_a_checkpoint_and_resume_matches_an_uninterrupted_run) {
+  Fixture fx;
+  const std::string tool = std::string(VC3D_BIN_DIR) + "/vc3d-nerf";
+  const std::string args = " train --config " + std::string(VC3D_SOURCE_DIR) + "/configs/nerf_lego_fast.yaml --data " +
+                           fx.dir.path.string() +
+                           " --threads 1 --set 'data.image_size=[24, 24]' --set training.batch_size=64"
+                           " --set implicit_function.log2_table_size=10 --set implicit_function.max_resolution=32"
+                           " --set 'implicit_function.aabb=[-1, -1, -1, 1, 1, 1]' --set occupancy.resolution=16"
+                           " --set training.max_steps=400 --set training.checkpoint_interval=20"
+                           " --set training.n_val_views=0 --set training.log_interval=10";
+  const fs::path a = fx.dir.path / "a", b = fx.dir.path / "b", log = fx.dir.path / "log.txt";
+  BOOST_TEST_REQUIRE(std::system((tool + args + " --output-dir " + a.string() + " 2>/dev/null").c_str()) == 0);
+  const pid_t pid = spawn(tool + args + " --output-dir " + b.string(), log);
+  BOOST_TEST_REQUIRE(pid > 0);
+  for (int i = 0; i < 3000 && !fs::exists(b / "checkpoint.pt"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ::kill(pid, SIGTERM);
+  const int code = wait_exit(pid);
+  const std::string text = read_text(log);
+  BOOST_TEST(code == 143, text);
+  BOOST_TEST(text.find("interrupted by SIGTERM at step") != std::string::npos, text);
+  BOOST_TEST(text.find("resume with: vc3d-nerf train") != std::string::npos, text);
+  BOOST_TEST(!fs::exists(b / "weights.pt"));
+  BOOST_TEST(!fs::exists(b / ".vc3d.lock"));
+  // Loadable, at a step short of the end.
+  const auto r = small_recipe("nerf_lego_fast.yaml");
+  auto field = rn::make_field(r.field);
+  rn::OccupancyGrid grid(*r.occupancy);
+  const std::int64_t stopped = rn::load_field_checkpoint(b / "checkpoint.pt", *field, &grid);
+  BOOST_TEST(stopped >= 20);
+  BOOST_TEST(stopped < 400);
+  // A second run into it is refused (an existing run); --resume continues it to the same end.
+  BOOST_TEST(std::system((tool + args + " --output-dir " + b.string() + " 2>/dev/null").c_str()) != 0);
+  BOOST_TEST_REQUIRE(std::system((tool + args + " --output-dir " + b.string() + " --resume 2>/dev/null").c_str()) == 0);
+  auto fa = rn::make_field(r.field), fb = rn::make_field(r.field);
+  rn::OccupancyGrid ga(*r.occupancy), gb(*r.occupancy);
+  BOOST_TEST(rn::load_field_checkpoint(a / "weights.pt", *fa, &ga) == 400);
+  BOOST_TEST(rn::load_field_checkpoint(b / "weights.pt", *fb, &gb) == 400);
+  BOOST_TEST(torch::equal(flat_parameters(*fa), flat_parameters(*fb)));
+  BOOST_TEST(torch::equal(ga.occupied(), gb.occupied()));
+}
+
+BOOST_AUTO_TEST_CASE(errors_name_the_tool_and_failed_runs_write_nothing) {
+  TempDir dir("vc3d_nerf_prefix");
+  const std::string tool = std::string(VC3D_BIN_DIR) + "/vc3d-nerf";
+  const std::string config = std::string(VC3D_SOURCE_DIR) + "/configs/nerf_lego_fast.yaml";
+  const fs::path out = dir.path / "out", log = dir.path / "log.txt";
+  for (const std::string& sub : {"evaluate --data " + (dir.path / "nodata").string(), "train --data " + (dir.path / "nodata").string(),
+                                std::string("render --views -2"), std::string("train --data x --max-minutes -1")}) {
+    const int status = std::system((tool + " " + sub + " --config " + config + " --output-dir " + out.string() + " 2> " + log.string()).c_str());
+    BOOST_TEST((WIFEXITED(status) ? WEXITSTATUS(status) : -1) == 2, sub);
+    std::string last = read_text(log);  // the error line: the last one, led by the tool's name
+    while (!last.empty() && last.back() == '\n') last.pop_back();
+    last = last.substr(last.rfind('\n') == std::string::npos ? 0 : last.rfind('\n') + 1);
+    BOOST_TEST(last.rfind("vc3d-nerf: ", 0) == 0, last);
+    BOOST_TEST(!fs::exists(out), sub);
+  }
 }
 
 BOOST_AUTO_TEST_SUITE_END()

@@ -34,15 +34,17 @@ int main(int argc, char** argv) {
   CLI::App app{"vc3d-cubes: generate the cube dataset DIR/{clean,noisy}/<cube>/<view>.{png,ply}"};
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts, /*config_required=*/false);
-  int num_cubes = -1;
-  long long seed = -1;
-  app.add_option("--num-cubes", num_cubes, "number of cubes (default 100)");
-  app.add_option("--seed", seed, "random seed (default 0)");
+  int num_cubes = 0;
+  long long seed = 0;
+  auto* num_cubes_opt = app.add_option("--num-cubes", num_cubes, "number of cubes (default 100)")
+                            ->check(vc3d::tools::integer_range(1, 100000));
+  auto* seed_opt = app.add_option("--seed", seed, "random seed (default 0)")
+                       ->check(vc3d::tools::integer_range(0, 9223372036854775807LL));
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts, kDefaults);
-    if (num_cubes >= 0) config.set("cubes.num_cubes=" + std::to_string(num_cubes));
-    if (seed >= 0) config.set("cubes.seed=" + std::to_string(seed));
+    if (num_cubes_opt->count()) config.set("cubes.num_cubes=" + std::to_string(num_cubes));
+    if (seed_opt->count()) config.set("cubes.seed=" + std::to_string(seed));
     vc3d::learning::CubeDatasetOptions o;
     o.num_cubes = config.get<int>("cubes.num_cubes", o.num_cubes);
     o.views_per_cube = config.get<int>("cubes.views_per_cube", o.views_per_cube);
@@ -62,7 +64,7 @@ int main(int argc, char** argv) {
     o.hole_radius = config.get<double>("noise.hole_radius", o.hole_radius);
     config.check_all_used();
     vc3d::learning::validate(o);  // bad values: one line, exit 2, before anything is written
-    vc3d::tools::write_resolved_config(opts, config);
+    vc3d::tools::begin_run(opts, config);
     const auto start = std::chrono::steady_clock::now();
     vc3d::learning::write_cube_dataset(opts.output_dir, o);
     std::cerr << "vc3d-cubes: wrote " << o.num_cubes << " cubes x " << o.views_per_cube << " views to "

@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   vc3d::tools::add_common_options(*train, train_opts);
   vc3d::tools::add_common_options(*experiment, exp_opts);
   std::string train_data, exp_data, variant = "clean", loss = "chamfer";
+  bool resume = false;
+  train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt (after an interruption)");
   train->add_option("--data", train_data, "cube dataset folder (vc3d-cubes output)")->required();
   train->add_option("--variant", variant, "training targets")->check(CLI::IsMember({"clean", "noisy"}));
   train->add_option("--loss", loss, "training loss")->check(CLI::IsMember({"chamfer", "hausdorff"}));
@@ -56,16 +58,34 @@ int main(int argc, char** argv) {
     o.data_dir = is_train ? train_data : exp_data;
     if (!std::filesystem::is_directory(o.data_dir / "clean"))
       throw vc3d::tools::UsageError("--data " + o.data_dir.string() + " has no clean/ folder; expected vc3d-cubes output");
-    vc3d::tools::write_resolved_config(opts, config);
     if (is_train) {
       o.variant = variant;
       o.train.loss = loss;
-      const auto r = vc3d::learning::run_points_training(o, opts.output_dir);
-      std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
-                << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
-    } else {
-      vc3d::learning::run_points_experiment(o, baseline_steps, opts.output_dir);
-      std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
+      o.resume = resume;
+    }
+    vc3d::learning::validate(o);  // every option and the split, before anything is written
+    const auto checkpoint = opts.output_dir / "checkpoint.pt";
+    if (resume) {
+      if (!std::filesystem::exists(checkpoint))
+        throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string());
+      vc3d::learning::read_points_checkpoint(checkpoint);  // a corrupt one is bad input (exit 2)
+    }
+    vc3d::tools::RunStart start;
+    start.resume = resume;
+    if (is_train) start.resume_hint = "--resume to continue its training";
+    vc3d::tools::begin_run(opts, config, start);
+    try {
+      if (is_train) {
+        const auto r = vc3d::learning::run_points_training(o, opts.output_dir);
+        std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
+                  << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
+      } else {
+        vc3d::learning::run_points_experiment(o, baseline_steps, opts.output_dir);
+        std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
+      }
+    } catch (const vc3d::Interrupted& e) {
+      if (!is_train) throw;  // the experiment is rerun from the start; its message says where it stopped
+      throw vc3d::Interrupted(e.signal(), std::string(e.what()) + "; resume with: " + vc3d::tools::resume_command());
     }
     return 0;
   });

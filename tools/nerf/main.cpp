@@ -12,6 +12,7 @@
 #include "progress.h"
 #include "tool_main.h"
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/rays.h"
@@ -74,9 +75,11 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
-  vc3d::tools::write_resolved_config(opts, config);
   const double max_minutes = max_minutes_flag > 0 ? max_minutes_flag : recipe.max_minutes;
+  const fs::path last = opts.output_dir / "checkpoint.pt";
+  if (resume && !fs::exists(last)) throw UsageError("--resume: no checkpoint at " + last.string());
 
+  // Every input is read and checked before the run folder is claimed.
   std::cerr << "vc3d-nerf train: loading " << data << "\n";
   const rn::BlenderSplit train = rn::load_blender_split(data, "train", recipe.data);
   rn::BlenderOptions val_opts = recipe.data;
@@ -89,12 +92,10 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   auto field = rn::make_field(recipe.field);
   rn::NerfTrainer trainer(field, recipe.sampler, recipe.occupancy, recipe.train, pixels, origins,
                           directions, vc3d::tools::nerf::background_tensor(recipe));
-  const fs::path last = opts.output_dir / "checkpoint.pt";
   nlohmann::json log = nlohmann::json::array();
   const fs::path log_path = opts.output_dir / "train_log.json";
   if (resume) {
-    if (!fs::exists(last)) throw UsageError("--resume: no checkpoint at " + last.string());
-    trainer.load_checkpoint(last);
+    trainer.load_checkpoint(last);  // vc3d::InputError when corrupt: exit 2
     if (fs::exists(log_path)) {
       try {
         std::ifstream in(log_path);
@@ -103,6 +104,17 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
         log = nlohmann::json::array();
       }
     }
+    // Entries past the checkpoint belong to steps that will be trained again.
+    nlohmann::json kept = nlohmann::json::array();
+    for (const auto& e : log)
+      if (e.contains("step") && e["step"].get<std::int64_t>() <= trainer.steps_done()) kept.push_back(e);
+    log = kept;
+  }
+  vc3d::tools::RunStart start;
+  start.resume = resume;
+  start.resume_hint = "--resume to continue its training";
+  vc3d::tools::begin_run(opts, config, start);
+  if (resume) {
     std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
               << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
   }
@@ -132,6 +144,7 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   vc3d::tools::Progress progress("train", static_cast<std::size_t>(total));
   double loss_acc = 0, samples_acc = 0, dens_acc = 0;
   int acc_n = 0;
+  vc3d::InterruptibleScope interruptible;  // a signal stops the loop after its step
   while (trainer.steps_done() < total &&
          (max_minutes <= 0 || trainer.elapsed_seconds() < max_minutes * 60)) {
     const rn::StepStats st = trainer.step();
@@ -163,6 +176,10 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
       loss_acc = samples_acc = dens_acc = 0;
       acc_n = 0;
     }
+    if (vc3d::interrupt_requested()) {
+      save(last);
+      throw vc3d::tools::interrupted_with_checkpoint("step " + std::to_string(k), last);
+    }
     if (k % recipe.checkpoint_every == 0) save(last);
     while (!pending.empty() && trainer.elapsed_seconds() >= pending.front() * 60) {
       save(opts.output_dir / ("checkpoint_" + format(pending.front(), 0) + "min.pt"));
@@ -189,11 +206,11 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
-  vc3d::tools::write_resolved_config(opts, config);
   LoadedModel model = load_model(recipe, checkpoint);
   rn::BlenderOptions test_opts = recipe.data;
   test_opts.max_views = max_views;
   const rn::BlenderSplit test = rn::load_blender_split(data, "test", test_opts);
+  vc3d::tools::begin_run(opts, config);
   const std::int64_t V = test.images.size(0);
   vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
   nlohmann::json views = nlohmann::json::array();
@@ -246,8 +263,8 @@ int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
-  vc3d::tools::write_resolved_config(opts, config);
   LoadedModel model = load_model(recipe, checkpoint);
+  vc3d::tools::begin_run(opts, config);
   vr::OrbitOptions orbit;
   orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
   orbit.radius = recipe.orbit_radius;
@@ -302,18 +319,18 @@ int main(int argc, char** argv) {
   train->add_option("--data", train_data, "Blender-format dataset folder")->required();
   train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt");
   train->add_option("--max-minutes", max_minutes, "Training time budget (overrides the config)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(vc3d::tools::number_range(0, 1e6));
   auto* evaluate = app.add_subcommand("evaluate", "PSNR/SSIM over the test split -> metrics.json");
   vc3d::tools::add_common_options(*evaluate, eval_opts);
   evaluate->add_option("--data", eval_data, "Blender-format dataset folder")->required();
   evaluate->add_option("--checkpoint", eval_ckpt, "Checkpoint (default: the shipped weights)");
   evaluate->add_option("--max-views", max_views, "Evaluate the first N test views (0: all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(vc3d::tools::integer_range(0, 1000000));
   auto* render = app.add_subcommand("render", "Render the course's orbit GIF (render_nerf.gif)");
   vc3d::tools::add_common_options(*render, render_opts);
   render->add_option("--checkpoint", render_ckpt, "Checkpoint (default: the shipped weights)");
-  render->add_option("--views", render_views, "Orbit frames (default: the config's, 20)")
-      ->check(CLI::NonNegativeNumber);
+  render->add_option("--views", render_views, "Orbit frames (0: the config's, 20)")
+      ->check(vc3d::tools::integer_range(0, 100000));
   vc3d::tools::CommonOptions export_opts;
   fs::path export_ckpt, export_out;
   auto* exporter = app.add_subcommand("export", "Write the weights-only file of a checkpoint (for data/)");

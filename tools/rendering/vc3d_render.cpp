@@ -249,7 +249,7 @@ int main(int argc, char** argv) {
       }
     }
     config.check_all_used();
-    vc3d::tools::write_resolved_config(opts, config);
+    vc3d::tools::begin_run(opts, config);
     torch::manual_seed(std::uint64_t(seed));
 
     std::ostringstream report;

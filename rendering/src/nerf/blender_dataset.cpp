@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "vc3d/common/input_error.h"
 #include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering::nerf {
@@ -17,21 +18,24 @@ namespace fs = std::filesystem;
 namespace {
 
 [[noreturn]] void fail(const fs::path& file, const std::string& what) {
-  throw std::runtime_error(file.string() + ": " + what);
+  throw InputError(file.string() + ": " + what);
 }
 
-// The image of frame `file_path`, checked to stay inside `root`.
+// The image of frame `file_path`, judged on its text: a relative path that does not climb out
+// of `root` with "..". Folders the user linked into the dataset (val -> /data/lego/val) are
+// followed like any other.
 fs::path resolve_image(const fs::path& root, const fs::path& json, const std::string& file_path) {
   fs::path rel(file_path);
-  if (rel.is_absolute() || rel.has_root_name())
+  if (file_path.empty()) fail(json, "file_path is empty");
+  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
     fail(json, "file_path '" + file_path + "' is absolute, expected a path inside the dataset folder");
-  if (!rel.has_extension()) rel += ".png";
-  const fs::path canon_root = fs::weakly_canonical(root);
-  const fs::path full = fs::weakly_canonical(root / rel);
-  const auto mismatch = std::mismatch(canon_root.begin(), canon_root.end(), full.begin(), full.end());
-  if (mismatch.first != canon_root.end())
-    fail(json, "file_path '" + file_path + "' leaves the dataset folder " + canon_root.string());
-  return full;
+  const fs::path normal = rel.lexically_normal();
+  if (normal.empty() || *normal.begin() == ".." || normal == ".")
+    fail(json, "file_path '" + file_path + "' leaves the dataset folder (\"..\" climbs out of " +
+                   root.string() + ")");
+  fs::path out = normal;
+  if (!out.has_extension()) out += ".png";
+  return root / out;
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <torch/serialize.h>
 
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/input_error.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -34,7 +35,7 @@ at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
 
 torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path))
-    throw std::runtime_error(path.string() + ": checkpoint not found");
+    throw InputError(path.string() + ": checkpoint not found");
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path.string());
@@ -42,8 +43,8 @@ torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path
     ar.read("format", format);
     if (!format.isString() || format.toStringRef() != kFormat) throw std::runtime_error("format");
   } catch (const std::exception& e) {
-    throw std::runtime_error(path.string() + ": not a readable vc3d-nerf checkpoint (" +
-                             std::string(e.what()).substr(0, 120) + ")");
+    throw InputError(path.string() + ": not a readable vc3d-nerf checkpoint (" +
+                     std::string(e.what()).substr(0, 120) + ")");
   }
   return ar;
 }
@@ -53,7 +54,7 @@ void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path&
   c10::IValue description;
   ar.read("field_description", description);
   if (!description.isString() || description.toStringRef() != field.describe())
-    throw std::runtime_error(path.string() + ": checkpoint holds field '" +
+    throw InputError(path.string() + ": checkpoint holds field '" +
                              (description.isString() ? description.toStringRef() : "?") +
                              "', the config asks for '" + field.describe() + "'");
   try {
@@ -66,7 +67,7 @@ void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path&
       grid->set_estimates(estimates);
     }
   } catch (const c10::Error& e) {
-    throw std::runtime_error(path.string() + ": corrupt checkpoint (" +
+    throw InputError(path.string() + ": corrupt checkpoint (" +
                              std::string(e.what_without_backtrace()).substr(0, 160) + ")");
   }
 }
@@ -211,7 +212,7 @@ void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
     step_ = step.item<std::int64_t>();
     elapsed_ = elapsed.item<double>();
   } catch (const c10::Error& e) {
-    throw std::runtime_error(path.string() + ": corrupt checkpoint (" +
+    throw InputError(path.string() + ": corrupt checkpoint (" +
                              std::string(e.what_without_backtrace()).substr(0, 160) + ")");
   }
 }
@@ -220,13 +221,13 @@ std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceFi
                                    OccupancyGrid* grid) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, field, grid);
-  torch::Tensor step;
   try {
+    torch::Tensor step;
     ar.read("step", step);
+    return step.item<std::int64_t>();
   } catch (const c10::Error&) {
-    throw std::runtime_error(path.string() + ": corrupt checkpoint (no step)");
+    throw InputError(path.string() + ": corrupt checkpoint (no step)");
   }
-  return step.item<std::int64_t>();
 }
 
 }  // namespace vc3d::rendering::nerf

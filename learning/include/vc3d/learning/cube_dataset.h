@@ -69,6 +69,19 @@ torch::Tensor sample_cube_points(const CubeScene& scene, int cube, int view, boo
 /// Throws std::invalid_argument for bad options, std::runtime_error on IO failure.
 void write_cube_dataset(const std::filesystem::path& dir, const CubeDatasetOptions& options);
 
+/// What DIR/meta.json says about a dataset (the generator's options; defaults where a key is
+/// absent).
+struct CubeDatasetMeta {
+  double focal = 2.5;       // NDC focal length of the cameras
+  int num_cubes = 100;      // cubes generated
+  int views_per_cube = 16;  // views per cube
+  int image_size = 256;     // rendered image side, pixels
+};
+
+/// Reads DIR/meta.json. Throws vc3d::InputError (a std::runtime_error) naming the file when it
+/// is missing, not JSON, or holds a value of the wrong type or range.
+CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir);
+
 /// Views of a set of cubes loaded for training: images resized to image_size.
 struct CubeSamples {
   torch::Tensor images;  // (K, 3, S, S) float32 in [0, 1]
@@ -79,7 +92,8 @@ struct CubeSamples {
 
 /// Loads every view of `cubes` from DIR/<variant>/ (variant "clean" or "noisy"), images area-
 /// resized to image_size x image_size. Throws std::invalid_argument for a bad variant or size,
-/// std::runtime_error for a missing or unreadable file or clouds of differing sizes.
+/// vc3d::InputError (a std::runtime_error) for a missing or unreadable file or clouds of
+/// differing sizes.
 CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::string& variant,
                               const std::vector<int>& cubes, int image_size);
 

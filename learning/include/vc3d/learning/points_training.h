@@ -66,14 +66,41 @@ EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor&
                                  const torch::Tensor& clean, const std::string& loss,
                                  double fscore_threshold);
 
+/// Where train_image_to_points() keeps its resumable state.
+struct TrainCheckpoint {
+  std::filesystem::path path;  // state file (empty: no checkpoints, signals are not caught)
+  int every_epochs = 10;       // epochs between writes (the last epoch always), >= 1
+  bool resume = false;         // continue from `path` instead of starting afresh
+};
+
 /// Trains `model` on `train` (images, the variant's clouds) and evaluates after every epoch on
 /// `eval_images` against `eval_target` and `eval_clean`; `on_epoch` is called after each epoch
-/// (for logs and checkpoints). Returns the per-epoch history.
-/// Throws std::invalid_argument for a bad option or mismatched sample counts.
+/// (for logs). Returns the per-epoch history (a resumed run's includes the epochs before it).
+///
+/// With `checkpoint.path` set, the whole state (model, Adam, epoch and batch reached, the epoch's
+/// batch order, running sums, generator state, history) is written atomically every
+/// `every_epochs` epochs, and after the current step when SIGINT/SIGTERM arrives
+/// (vc3d/common/interrupt.h), which then throws vc3d::Interrupted naming the file. A run resumed
+/// from such a file ends with the parameters an uninterrupted one reaches (bit for bit on one
+/// thread). The file is also a plain torch::save(model) archive: torch::load(model, path) works.
+/// Throws std::invalid_argument for a bad option or mismatched sample counts, vc3d::InputError
+/// for a checkpoint that is missing, corrupt, or written with other options.
 std::vector<EpochRecord> train_image_to_points(
     ImageToPoints& model, const CubeSamples& train, const torch::Tensor& eval_images,
     const torch::Tensor& eval_target, const torch::Tensor& eval_clean, const TrainOptions& options,
-    const std::function<void(const EpochRecord&)>& on_epoch = {});
+    const std::function<void(const EpochRecord&)>& on_epoch = {},
+    const TrainCheckpoint& checkpoint = {});
+
+/// What a checkpoint of train_image_to_points() holds besides the weights.
+struct PointsCheckpointInfo {
+  int epoch = 1;                     // the epoch in progress (1-based; epochs + 1 when finished)
+  std::int64_t next_view = 0;        // first position in the epoch's batch order not yet trained
+  std::vector<EpochRecord> history;  // the finished epochs
+};
+
+/// Reads the state of a checkpoint (not the weights). Throws vc3d::InputError naming the file
+/// when it is missing or not such a checkpoint.
+PointsCheckpointInfo read_points_checkpoint(const std::filesystem::path& path);
 
 /// The mean-shape baseline: one cloud for every image. `pooled`: P points drawn from all training
 /// clouds pooled together (the mean training cloud as a distribution); `fitted`: that cloud moved
@@ -94,7 +121,13 @@ struct PointsRunOptions {
   TrainOptions train;
   int checkpoint_every = 10;        // epochs between checkpoints (the last epoch always)
   int grid_views = 6;               // evaluation views in the picture grid and saved as PLY
+  bool resume = false;              // continue from <out>/checkpoint.pt (train_image_to_points)
 };
+
+/// Checks every option and that the data set at data_dir can make the split, reading no more
+/// than its folder names: what run_points_training() checks before it trains. Throws
+/// std::invalid_argument for a bad option, vc3d::InputError for a missing data set.
+void validate(const PointsRunOptions& options);
 
 /// Summary of one run.
 struct PointsRunResult {
@@ -104,7 +137,7 @@ struct PointsRunResult {
 };
 
 /// Trains one model and writes to `out`: history.csv, history.json, checkpoint.pt (atomically,
-/// every checkpoint_every epochs), predictions/<cube>_<view>_{pred,gt}.ply, predictions.png
+/// every checkpoint_every epochs and on SIGINT/SIGTERM, see train_image_to_points), predictions/<cube>_<view>_{pred,gt}.ply, predictions.png
 /// (input | ground truth | prediction for grid_views evaluation views) and metrics.json.
 /// Throws std::invalid_argument for bad options, std::runtime_error for IO failures.
 PointsRunResult run_points_training(const PointsRunOptions& options, const std::filesystem::path& out);
