@@ -103,6 +103,12 @@ if(VC3D_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# libFuzzer targets (tests/fuzz/, `make fuzz`): only in a clang build folder of their own.
+option(VC3D_FUZZ "Build the libFuzzer targets of the readers (clang; see make fuzz)" OFF)
+if(VC3D_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+endif()
 
 # Package export: find_package(vc3d CONFIG) from the build tree or an install prefix.
 include(CMakePackageConfigHelpers)

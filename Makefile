@@ -4,7 +4,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: deps test-deps configure build tools demo demo-quick test clean
+.PHONY: deps test-deps configure build tools demo demo-quick test clean fuzz test-sanitize
 
 deps:
 	@bash scripts/install-deps.sh
@@ -33,6 +33,45 @@ demo-quick: tools
 
 test: test-deps build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# libFuzzer targets of the readers (tests/fuzz/) in their own clang-14 build folder: builds the
+# libraries instrumented (ASan + UBSan + coverage), then runs each target FUZZ_SECONDS on a copy
+# of its seed corpus tests/fuzz/corpus/<target>/ and prints its executions; crashes are saved as
+# $(FUZZ_BUILD)/artifacts/<target>-crash-*. Never part of `make test`.
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS := ply blender config checkpoint cube_meta
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+SAN_ENV := ASAN_OPTIONS=detect_leaks=0:detect_container_overflow=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+
+$(FUZZ_BUILD)/CMakeCache.txt:
+	@$(MAKE) --no-print-directory test-deps
+	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
+	  -DCMAKE_CXX_COMPILER=clang++-14 -DVC3D_FUZZ=ON -DVC3D_BUILD_TESTS=OFF -DVC3D_BUILD_BENCH=OFF \
+	  -DVC3D_PYTHON=OFF -DCMAKE_C_FLAGS="-fsanitize=fuzzer-no-link $(SAN_FLAGS)" \
+	  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link $(SAN_FLAGS)" \
+	  -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)"
+
+fuzz: $(FUZZ_BUILD)/CMakeCache.txt
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
+	@mkdir -p $(FUZZ_BUILD)/artifacts; status=0; \
+	for t in $(FUZZ_TARGETS); do \
+	  mkdir -p $(FUZZ_BUILD)/tests/fuzz/corpus/$$t; \
+	  $(SAN_ENV) $(FUZZ_BUILD)/bin/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=10 \
+	    -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/artifacts/$$t- \
+	    $(FUZZ_BUILD)/tests/fuzz/corpus/$$t tests/fuzz/corpus/$$t > $(FUZZ_BUILD)/fuzz-$$t.log 2>&1 || status=1; \
+	  echo "fuzz_$$t: $$(grep -m1 -o 'number_of_executed_units: *[0-9]*' $(FUZZ_BUILD)/fuzz-$$t.log | grep -o '[0-9]*$$') executions in $(FUZZ_SECONDS) s, $$(ls $(FUZZ_BUILD)/artifacts | grep -c "^$$t-") findings (log: $(FUZZ_BUILD)/fuzz-$$t.log)"; \
+	done; exit $$status
+
+# The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc), in build-asan/.
+# The consumer project and the Python module are left out (they load an uninstrumented host).
+SAN_BUILD ?= build-asan
+test-sanitize: test-deps
+	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVC3D_BUILD_BENCH=OFF -DVC3D_PYTHON=OFF \
+	  -DCMAKE_C_FLAGS="$(SAN_FLAGS)" -DCMAKE_CXX_FLAGS="$(SAN_FLAGS)" \
+	  -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)"
+	cmake --build $(SAN_BUILD) -j $(JOBS)
+	cd $(SAN_BUILD) && $(SAN_ENV) ctest --output-on-failure -j $(JOBS) -E 'vc3d_consumer|python'
 
 clean:
 	rm -rf $(BUILD)
