@@ -57,4 +57,14 @@ BOOST_AUTO_TEST_CASE(bad_values_and_files_are_config_errors) {
   BOOST_CHECK_THROW(Config::from_file("/nonexistent/vc3d.yaml"), ConfigError);
 }
 
+// fuzz_config's first finding: a flow map with a sequence as a key made check_all_used() throw
+// YAML::TypedBadConversion instead of ConfigError (tests/fuzz/regressions/config_nonscalar_key.yaml).
+BOOST_AUTO_TEST_CASE(fuzz_regression_non_scalar_key_is_a_config_error) {
+  Config c = Config::from_string("base: &b {x: 1, y: 1,[ 2]}\nother: \xd1" "b\n");
+  c.get<int>("base.x", 0);
+  BOOST_CHECK_THROW(c.check_all_used(), ConfigError);
+  Config d = Config::from_string("? [1, 2]\n: 3\n");
+  BOOST_CHECK_THROW(d.check_all_used(), ConfigError);
+}
+
 BOOST_AUTO_TEST_SUITE_END()

@@ -113,7 +113,12 @@ void Config::insert(const std::string& key, const YAML::Node& value) {
 
 void Config::check_all_used() const {
   std::string unused;
-  first_unused(root_, "", used_, unused);
+  try {
+    first_unused(root_, "", used_, unused);
+  } catch (const YAML::Exception& e) {
+    // A key that is not a plain name ("[2]: x", "{a: 1}: x"); found by fuzz_config.
+    throw ConfigError(source_ + ": a key is not a plain name (" + e.what() + ")");
+  }
   if (!unused.empty()) throw ConfigError(source_ + ": unknown key '" + unused + "'");
 }
 

@@ -1,0 +1,4 @@
+base: &b {x: 1, y: 1,[ 2]}
+other: Ñb
+%%set
+'ther.x=1
