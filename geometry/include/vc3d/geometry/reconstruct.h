@@ -47,7 +47,9 @@ struct ReconstructOptions {
                                               // average >= bin_min_points per cell of this side
                                               // in voxels), each cell's points become one
                                               // representative (mean position and normal); 0: off
-  double bin_min_points = 2.0;                // ... the mean occupancy that switches binning on
+  double bin_min_points = 1.25;               // ... the mean occupancy that switches binning on
+                                              // (measured: the course bunny at res 128 has 1.16,
+                                              // 10^6 noisy scan samples at res 512 1.37)
   int outlier_neighbours = 4;                 // MLS: points with fewer other points than this within
                                               // the support radius are dropped as outliers (an
                                               // isolated point cannot support a fit); 0: keep all
