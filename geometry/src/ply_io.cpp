@@ -100,9 +100,19 @@ PlyHeader inspect_header(const fs::path& path) {
     } else if (keyword == "end_header") {
       ended = true;
       break;
+    } else if (!keyword.empty() && keyword != "comment" && keyword != "obj_info") {
+      // PCL's reader misreads (or aborts on) what it does not expect: refuse it here.
+      throw std::runtime_error("PLY file " + path.string() + ": unknown header line '" + line +
+                               "'; expected format, element, property, comment or end_header");
     }
   }
   if (!ended) throw std::runtime_error("PLY file " + path.string() + " has no end_header line");
+  for (const auto& e : header.elements)
+    if (e.name == "vertex")
+      for (const auto& p : e.properties)
+        if (p.count_size > 0)
+          throw std::runtime_error("PLY file " + path.string() + ": vertex property '" + p.name +
+                                   "' is a list; expected scalar vertex properties");
   if (header.format != "ascii" && header.format != "binary_little_endian" &&
       header.format != "binary_big_endian")
     throw std::runtime_error("PLY file " + path.string() + ": unknown format '" + header.format +
