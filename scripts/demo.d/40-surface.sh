@@ -18,7 +18,7 @@ if [ "${VC3D_DEMO_QUICK:-0}" = "1" ]; then
   quick=(--set metrics.samples=30000)
 fi
 for degree in 0 1 2; do
-  "$VC3D_BIN/vc3d-reconstruct" --degree "$degree" --resolution "$res" "${ref[@]}" "${quick[@]}" \
+  "$VC3D_BIN/vc3d-reconstruct" --overwrite --degree "$degree" --resolution "$res" "${ref[@]}" "${quick[@]}" \
     --output-dir "$out/mls-degree$degree"
 done
-"$VC3D_BIN/vc3d-reconstruct" --method cgal-poisson "${ref[@]}" "${quick[@]}" --output-dir "$out/cgal-poisson"
+"$VC3D_BIN/vc3d-reconstruct" --overwrite --method cgal-poisson "${ref[@]}" "${quick[@]}" --output-dir "$out/cgal-poisson"

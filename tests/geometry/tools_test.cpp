@@ -62,6 +62,13 @@ BOOST_AUTO_TEST_CASE(writes_every_output) {
   BOOST_TEST(constraints.has_colours());
   const TriangleMesh mesh = read_ply_mesh(dir / "out/mesh.ply");
   BOOST_TEST(mesh.faces.rows() > 500);
+  // The finished run is not replaced without --overwrite (exit 2, its mesh untouched).
+  const std::string again = "--input " + (dir / "sphere.ply").string() + " --resolution 16 --set images.size=64 " +
+                            "--output-dir " + (dir / "out").string();
+  BOOST_TEST(run(again, dir / "log2.txt") == 2, read(dir / "log2.txt"));
+  BOOST_TEST(read_ply_mesh(dir / "out/mesh.ply").faces.rows() == mesh.faces.rows());
+  BOOST_TEST(run(again + " --overwrite", dir / "log3.txt") == 0, read(dir / "log3.txt"));
+  BOOST_TEST(read_ply_mesh(dir / "out/mesh.ply").faces.rows() < mesh.faces.rows());
   fs::remove_all(dir);
 }
 

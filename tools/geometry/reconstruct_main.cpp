@@ -41,12 +41,13 @@ int main(int argc, char** argv) {
     if (image_size < 64 || image_size > 4096)
       throw vc3d::tools::UsageError("images.size = " + std::to_string(image_size) + "; expected [64, 4096]");
     config.check_all_used();
-    if (world.rank == 0) vc3d::tools::write_resolved_config(opts, config);
 
     const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
     std::optional<g::TriangleMesh> ref;
     if (!reference.empty()) ref = g::read_ply_mesh(reference);
     const g::PlyPointStream header(in);  // checks the file before any work
+    // Inputs and options are valid: claim the folder (lock, --overwrite rule, config.yaml).
+    if (world.rank == 0) vc3d::tools::begin_run(opts, config);
     if (world.rank == 0)
       std::cerr << "vc3d-reconstruct: " << header.size() << " points in " << in << ", method " << method << ", "
                 << world.size << " process(es) x " << threads << " threads\n";
