@@ -214,15 +214,16 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
   // Outliers: points with fewer than outlier_neighbours others within the support.
   PointCloud kept_points;
   const PointCloud* used = &oriented;
+  std::unique_ptr<detail::KdTree> all;  // over `oriented`, kept for trimming when nothing is dropped
   if (options.outlier_neighbours > 0) {
-    const detail::KdTree all(oriented.points);
+    all = std::make_unique<detail::KdTree>(oriented.points);
     std::vector<char> keep(std::size_t(oriented.points.rows()), 1);
 #pragma omp parallel
     {
       std::vector<std::pair<std::size_t, double>> matches;
 #pragma omp for schedule(dynamic, 1024)
       for (Eigen::Index i = 0; i < oriented.points.rows(); ++i) {
-        all.radius(oriented.points.row(i).data(), radius, matches);
+        all->radius(oriented.points.row(i).data(), radius, matches);
         keep[std::size_t(i)] = std::int64_t(matches.size()) - 1 >= options.outlier_neighbours;
       }
     }
@@ -268,7 +269,7 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
     }
   }
   std::unique_ptr<detail::KdTree> tree;
-  if (trim_distance > 0) tree = std::make_unique<detail::KdTree>(used->points);
+  if (trim_distance > 0) tree = all && used == &oriented ? std::move(all) : std::make_unique<detail::KdTree>(used->points);
   std::int64_t done = 0;
   for (const std::int64_t b : bricks) {
     if (b < 0 || b >= layout.count())
@@ -309,11 +310,8 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     r.normals_estimated = p.estimated;
     r.normals_flipped = p.flipped;
     r.input_points = p.input_points;
-    const ReferenceMethod method = options.method == SurfaceMethod::cgal_poisson ? ReferenceMethod::cgal_poisson
-                                   : options.method == SurfaceMethod::pcl_poisson ? ReferenceMethod::pcl_poisson
-                                   : options.method == SurfaceMethod::pcl_greedy  ? ReferenceMethod::pcl_greedy
-                                                                                  : ReferenceMethod::pcl_mls_greedy;
-    r.mesh = reconstruct_reference(p.cloud, method, options.reference);
+    // The reference methods carry the same names as their SurfaceMethod.
+    r.mesh = reconstruct_reference(p.cloud, parse_reference_method(to_string(options.method)), options.reference);
     clock.lap(to_string(options.method));
     return r;
   }
