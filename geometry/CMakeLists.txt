@@ -7,6 +7,10 @@ include(CGAL_Eigen3_support)
 find_package(nanoflann REQUIRED)
 set(VC3D_GEOMETRY_SOURCES
   src/ply_io.cpp
+  src/pcd_io.cpp
+  src/text_io.cpp
+  src/point_io.cpp
+  src/vertex_normals.cpp
   src/grid.cpp
   src/point_bins.cpp
   src/offset_constraints.cpp

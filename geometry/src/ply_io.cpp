@@ -21,6 +21,7 @@
 #include <pcl/io/ply_io.h>
 
 #include "vc3d/common/atomic_file.h"
+#include "pcl_cloud.h"
 
 namespace vc3d::geometry {
 namespace {
@@ -163,65 +164,6 @@ PlyHeader inspect_header(const fs::path& path) {
   return header;
 }
 
-// Reads field `name` of point i from a PCLPointCloud2 as double.
-class FieldReader {
- public:
-  FieldReader(const pcl::PCLPointCloud2& cloud, const std::string& name) : cloud_(cloud) {
-    for (const auto& f : cloud.fields) {
-      if (f.name == name) {
-        offset_ = f.offset;
-        type_ = f.datatype;
-        found_ = true;
-      }
-    }
-  }
-  bool found() const { return found_; }
-  double operator()(std::size_t i) const {
-    const std::uint8_t* p = cloud_.data.data() + i * cloud_.point_step + offset_;
-    switch (type_) {
-      case pcl::PCLPointField::INT8: return load<std::int8_t>(p);
-      case pcl::PCLPointField::UINT8: return load<std::uint8_t>(p);
-      case pcl::PCLPointField::INT16: return load<std::int16_t>(p);
-      case pcl::PCLPointField::UINT16: return load<std::uint16_t>(p);
-      case pcl::PCLPointField::INT32: return load<std::int32_t>(p);
-      case pcl::PCLPointField::UINT32: return load<std::uint32_t>(p);
-      case pcl::PCLPointField::FLOAT32: return load<float>(p);
-      case pcl::PCLPointField::FLOAT64: return load<double>(p);
-      default: throw std::runtime_error("PLY reader: unsupported field datatype");
-    }
-  }
-  std::uint32_t raw32(std::size_t i) const {
-    std::uint32_t v;
-    std::memcpy(&v, cloud_.data.data() + i * cloud_.point_step + offset_, 4);
-    return v;
-  }
-
- private:
-  template <typename T>
-  static double load(const std::uint8_t* p) {
-    T v;
-    std::memcpy(&v, p, sizeof(T));
-    return static_cast<double>(v);
-  }
-  const pcl::PCLPointCloud2& cloud_;
-  std::uint32_t offset_ = 0;
-  std::uint8_t type_ = 0;
-  bool found_ = false;
-};
-
-// PCL prints a warning for every PLY property it has no callback for (faces when reading points,
-// extra vertex properties): silence its console while it reads, restore afterwards.
-class QuietPcl {
- public:
-  QuietPcl() : saved_(pcl::console::getVerbosityLevel()) { pcl::console::setVerbosityLevel(pcl::console::L_ERROR); }
-  ~QuietPcl() { pcl::console::setVerbosityLevel(saved_); }
-  QuietPcl(const QuietPcl&) = delete;
-  QuietPcl& operator=(const QuietPcl&) = delete;
-
- private:
-  pcl::console::VERBOSITY_LEVEL saved_;
-};
-
 const PlyElement* find_element(const PlyHeader& header, const std::string& name) {
   for (const auto& e : header.elements)
     if (e.name == name) return &e;
@@ -234,32 +176,6 @@ bool has_property(const PlyElement& element, const std::string& name) {
   return false;
 }
 
-void check_finite(const Points& values, const std::string& what, const fs::path& path) {
-  for (Eigen::Index i = 0; i < values.rows(); ++i)
-    for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(values(i, k)))
-        throw std::invalid_argument("PLY file " + path.string() + ": " + what + " of vertex " +
-                                    std::to_string(i) + " is not finite (" +
-                                    std::to_string(values(i, k)) + "); expected finite values");
-}
-
-Points read_xyz(const pcl::PCLPointCloud2& cloud, const std::string& a, const std::string& b,
-                const std::string& c) {
-  const FieldReader fa(cloud, a), fb(cloud, b), fc(cloud, c);
-  const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
-  Points out(static_cast<Eigen::Index>(n), 3);
-  for (std::size_t i = 0; i < n; ++i) {
-    out(i, 0) = fa(i);
-    out(i, 1) = fb(i);
-    out(i, 2) = fc(i);
-  }
-  return out;
-}
-
-bool has_field(const pcl::PCLPointCloud2& cloud, const std::string& name) {
-  return FieldReader(cloud, name).found();
-}
-
 pcl::PCLPointCloud2 load_cloud(const fs::path& path, const PlyHeader& header) {
   const PlyElement* vertex = find_element(header, "vertex");
   if (!vertex || !has_property(*vertex, "x") || !has_property(*vertex, "y") ||
@@ -268,7 +184,7 @@ pcl::PCLPointCloud2 load_cloud(const fs::path& path, const PlyHeader& header) {
                              " has no vertex element with x, y and z properties");
   pcl::PCLPointCloud2 cloud;
   pcl::PLYReader reader;
-  const QuietPcl quiet;
+  const detail::QuietPcl quiet;
   if (reader.read(path.string(), cloud) < 0)
     throw std::runtime_error("PCL could not read PLY file " + path.string());
   const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
@@ -317,12 +233,20 @@ void validate(const PointCloud& cloud, const std::string& what) {
     throw std::invalid_argument(what + ".normals has non-finite values");
   if (!cloud.colours.allFinite())
     throw std::invalid_argument(what + ".colours has non-finite values");
+  if (cloud.quality.size() != 0 && cloud.quality.size() != n)
+    throw std::invalid_argument(what + ".quality has " + std::to_string(cloud.quality.size()) +
+                                " values; expected 0 or " + std::to_string(n));
+  if (!cloud.quality.allFinite()) throw std::invalid_argument(what + ".quality has non-finite values");
 }
 
 void validate(const TriangleMesh& mesh, const std::string& what) {
   if (!mesh.vertices.allFinite())
     throw std::invalid_argument(what + ".vertices has non-finite values");
   const auto v = mesh.vertices.rows();
+  if (mesh.normals.rows() != 0 && mesh.normals.rows() != v)
+    throw std::invalid_argument(what + ".normals has " + std::to_string(mesh.normals.rows()) +
+                                " rows; expected 0 or " + std::to_string(v));
+  if (!mesh.normals.allFinite()) throw std::invalid_argument(what + ".normals has non-finite values");
   for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       if (mesh.faces(f, k) < 0 || mesh.faces(f, k) >= v)
@@ -340,41 +264,7 @@ PointCloud read_ply_points(const fs::path& path, const PlyReadOptions& options) 
     throw std::invalid_argument("PLY file " + path.string() +
                                 " has no normals (nx, ny, nz); this input needs oriented points");
   const pcl::PCLPointCloud2 cloud = load_cloud(path, header);
-  PointCloud out;
-  out.points = read_xyz(cloud, "x", "y", "z");
-  check_finite(out.points, "position", path);
-  if (file_has_normals) {
-    // PCL renames nx/ny/nz to normal_x/normal_y/normal_z.
-    const bool renamed = has_field(cloud, "normal_x");
-    out.normals = renamed ? read_xyz(cloud, "normal_x", "normal_y", "normal_z")
-                          : read_xyz(cloud, "nx", "ny", "nz");
-    check_finite(out.normals, "normal", path);
-    if (options.normalise_normals) {
-      for (Eigen::Index i = 0; i < out.normals.rows(); ++i) {
-        const double len = out.normals.row(i).norm();
-        if (!(len > 0))
-          throw std::invalid_argument("PLY file " + path.string() + ": normal of vertex " +
-                                      std::to_string(i) + " has zero length; expected non-zero");
-        out.normals.row(i) /= len;
-      }
-    }
-  }
-  // PCL packs red/green/blue(/alpha) into one 32-bit "rgb" or "rgba" field, 0x(AA)RRGGBB.
-  for (const char* packed : {"rgb", "rgba"}) {
-    const FieldReader rgb(cloud, packed);
-    if (!rgb.found() || out.has_colours()) continue;
-    out.colours.resize(out.points.rows(), 3);
-    for (Eigen::Index i = 0; i < out.points.rows(); ++i) {
-      const std::uint32_t v = rgb.raw32(i);
-      out.colours(i, 0) = ((v >> 16) & 0xff) / 255.0;
-      out.colours(i, 1) = ((v >> 8) & 0xff) / 255.0;
-      out.colours(i, 2) = (v & 0xff) / 255.0;
-    }
-  }
-  if (!out.has_colours() && has_field(cloud, "red") && has_field(cloud, "green") &&
-      has_field(cloud, "blue"))
-    out.colours = read_xyz(cloud, "red", "green", "blue") / 255.0;
-  return out;
+  return detail::cloud_from_pcl(cloud, "PLY file " + path.string(), options, /*skip_invalid=*/false);
 }
 
 struct PlyPointStream::State {
@@ -393,7 +283,8 @@ struct PlyPointStream::State {
     int size = 0;
     char kind = 'f';  // f float, i signed, u unsigned
   };
-  Field fields[9];  // x y z nx ny nz red green blue
+  bool quality = false;
+  Field fields[10];  // x y z nx ny nz red green blue quality
   // Whole-file fallback.
   PointCloud whole;
 
@@ -479,6 +370,7 @@ PlyPointStream::PlyPointStream(const fs::path& path, const PlyReadOptions& optio
     throw std::runtime_error("PLY file " + path.string() + " has no vertex element with x, y and z properties");
   s.normals = has_property(*vertex, "nx") && has_property(*vertex, "ny") && has_property(*vertex, "nz");
   s.colours = has_property(*vertex, "red") && has_property(*vertex, "green") && has_property(*vertex, "blue");
+  s.quality = has_property(*vertex, "quality");
   if (options.require_normals && !s.normals)
     throw std::invalid_argument("PLY file " + path.string() +
                                 " has no normals (nx, ny, nz); this input needs oriented points");
@@ -492,11 +384,11 @@ PlyPointStream::PlyPointStream(const fs::path& path, const PlyReadOptions& optio
   }
   s.big_endian = header.format == "binary_big_endian";
   const std::vector<std::string> types = vertex_property_types(path);
-  const char* names[9] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"};
+  const char* names[10] = {"x", "y", "z", "nx", "ny", "nz", "red", "green", "blue", "quality"};
   int offset = 0;
   for (std::size_t t = 0; t < vertex->properties.size(); ++t) {
     const auto& p = vertex->properties[t];
-    for (int f = 0; f < 9; ++f)
+    for (int f = 0; f < 10; ++f)
       if (p.name == names[f]) s.fields[f] = {offset, p.size, t < types.size() ? type_kind(types[t]) : 'f'};
     offset += p.size;
   }
@@ -532,6 +424,7 @@ PointCloud PlyPointStream::read(std::int64_t max_points) {
     out.points = s.whole.points.middleRows(first, n);
     if (s.whole.has_normals()) out.normals = s.whole.normals.middleRows(first, n);
     if (s.whole.has_colours()) out.colours = s.whole.colours.middleRows(first, n);
+    if (s.whole.has_quality()) out.quality = s.whole.quality.segment(first, n);
     return out;
   }
   std::vector<char> bytes(std::size_t(n) * std::size_t(s.row_bytes));
@@ -543,8 +436,10 @@ PointCloud PlyPointStream::read(std::int64_t max_points) {
   out.points.resize(n, 3);
   if (s.normals) out.normals.resize(n, 3);
   if (s.colours) out.colours.resize(n, 3);
+  if (s.quality) out.quality.resize(n);
   for (std::int64_t r = 0; r < n; ++r) {
     const char* row = bytes.data() + std::size_t(r) * std::size_t(s.row_bytes);
+    if (s.quality) out.quality(r) = s.decode(row, 9);
     for (int a = 0; a < 3; ++a) {
       out.points(r, a) = s.decode(row, a);
       if (s.normals) out.normals(r, a) = s.decode(row, 3 + a);
@@ -558,6 +453,9 @@ PointCloud PlyPointStream::read(std::int64_t max_points) {
         throw std::invalid_argument("PLY file " + s.path.string() + ": position of vertex " +
                                     std::to_string(first + r) + " is not finite (" +
                                     std::to_string(out.points(r, a)) + "); expected finite values");
+      if (s.quality && a == 0 && !std::isfinite(out.quality(r)))
+        throw std::invalid_argument("PLY file " + s.path.string() + ": quality of vertex " +
+                                    std::to_string(first + r) + " is not finite; expected finite values");
       if (s.normals && !std::isfinite(out.normals(r, a)))
         throw std::invalid_argument("PLY file " + s.path.string() + ": normal of vertex " +
                                     std::to_string(first + r) + " is not finite (" +
@@ -582,12 +480,15 @@ TriangleMesh read_ply_mesh(const fs::path& path) {
   (void)load_cloud(path, header);  // validates the vertex element
   pcl::PolygonMesh mesh;
   pcl::PLYReader reader;
-  const QuietPcl quiet;
+  const detail::QuietPcl quiet;
   if (reader.read(path.string(), mesh) < 0)
     throw std::runtime_error("PCL could not read PLY mesh " + path.string());
   TriangleMesh out;
-  out.vertices = read_xyz(mesh.cloud, "x", "y", "z");
-  check_finite(out.vertices, "position", path);
+  PlyReadOptions vertex_options;
+  vertex_options.normalise_normals = false;  // a mesh may carry zero normals (isolated vertices)
+  PointCloud vertices = detail::cloud_from_pcl(mesh.cloud, "PLY file " + path.string(), vertex_options, false);
+  out.vertices = std::move(vertices.points);
+  out.normals = std::move(vertices.normals);
   std::vector<std::array<std::int32_t, 3>> faces;
   faces.reserve(mesh.polygons.size());
   for (const auto& polygon : mesh.polygons) {
@@ -617,6 +518,7 @@ void write_ply_points(const fs::path& path, const PointCloud& cloud,
       out += std::string("property ") + real + " " + name + "\n";
   if (cloud.has_colours())
     for (const char* name : {"red", "green", "blue"}) out += std::string("property uchar ") + name + "\n";
+  if (cloud.has_quality()) out += std::string("property ") + real + " quality\n";
   out += "end_header\n";
   for (Eigen::Index i = 0; i < cloud.points.rows(); ++i) {
     for (int k = 0; k < 3; ++k) put_real(out, cloud.points(i, k), options, k == 0);
@@ -632,6 +534,7 @@ void write_ply_points(const fs::path& path, const PointCloud& cloud,
           out += " " + std::to_string(static_cast<int>(byte));
       }
     }
+    if (cloud.has_quality()) put_real(out, cloud.quality(i), options, false);
     if (!options.binary) out += "\n";
   }
   write_text_atomically(path, out);
@@ -643,10 +546,14 @@ void write_ply_mesh(const fs::path& path, const TriangleMesh& mesh, const PlyWri
   std::string out = "ply\n" + format_line(options) + "comment written by vc3d\n";
   out += "element vertex " + std::to_string(mesh.vertices.rows()) + "\n";
   for (const char* name : {"x", "y", "z"}) out += std::string("property ") + real + " " + name + "\n";
+  if (mesh.has_normals())
+    for (const char* name : {"nx", "ny", "nz"}) out += std::string("property ") + real + " " + name + "\n";
   out += "element face " + std::to_string(mesh.faces.rows()) + "\n";
   out += "property list uchar int vertex_indices\nend_header\n";
   for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) {
     for (int k = 0; k < 3; ++k) put_real(out, mesh.vertices(i, k), options, k == 0);
+    if (mesh.has_normals())
+      for (int k = 0; k < 3; ++k) put_real(out, mesh.normals(i, k), options, false);
     if (!options.binary) out += "\n";
   }
   for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "kd_tree.h"
-#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 
 namespace vc3d::geometry {
 namespace {
@@ -133,7 +133,9 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   clock.lap("weld");
 }
 
-void check_options(const ReconstructOptions& options) {
+}  // namespace
+
+void validate(const ReconstructOptions& options) {
   auto fail = [](const std::string& what, double value, const std::string& expected) {
     throw std::invalid_argument("reconstruct: options." + what + " = " + std::to_string(value) + "; expected " + expected);
   };
@@ -146,8 +148,6 @@ void check_options(const ReconstructOptions& options) {
   if (!(options.bin_min_points >= 1) || !std::isfinite(options.bin_min_points))
     fail("bin_min_points", options.bin_min_points, ">= 1");
 }
-
-}  // namespace
 
 std::string to_string(SurfaceMethod method) {
   switch (method) {
@@ -299,7 +299,7 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     throw std::invalid_argument("reconstruct: the cloud has " + std::to_string(input.points.rows()) +
                                 " points; expected >= 3");
   validate(input, "reconstruct: cloud");
-  check_options(options);
+  validate(options);
   Reconstruction r;
   Stopwatch clock(r);
   if (options.method != SurfaceMethod::mls) {
@@ -345,16 +345,16 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   if (share && (share->count < 1 || share->index < 0 || share->index >= share->count))
     throw std::invalid_argument("reconstruct_file_share: share " + std::to_string(share->index) + " of " +
                                 std::to_string(share->count) + "; expected 0 <= index < count");
-  check_options(options);
+  validate(options);
   if (options.method != SurfaceMethod::mls) {
     if (share && share->count > 1)
       throw std::invalid_argument("reconstruct: only MLS splits over processes; method " + to_string(options.method) +
                                   " runs in one");
-    return reconstruct(read_ply_points(path), options, progress);
+    return reconstruct(read_points(path), options, progress);
   }
   Reconstruction r;
   Stopwatch clock(r);
-  PlyPointStream stream(path);
+  PointStream stream(path);
   const std::int64_t n = stream.size();
   if (n < 3) throw std::invalid_argument("reconstruct: " + path.string() + " has " + std::to_string(n) + " points; expected >= 3");
   constexpr std::int64_t kChunk = 1 << 20;

@@ -1,6 +1,7 @@
 // PLY IO: round trips in every format, the course's files, and bad input.
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include <boost/test/unit_test.hpp>
 
@@ -58,10 +59,25 @@ BOOST_AUTO_TEST_CASE(round_trip_every_format) {
   fs::remove_all(dir);
 }
 
+BOOST_AUTO_TEST_CASE(the_default_is_float32_binary) {
+  const auto dir = test::temp_dir("ply");
+  const PointCloud cloud = random_cloud(10, 3, true, false);
+  write_ply_points(dir / "f.ply", cloud);
+  std::stringstream all;
+  all << std::ifstream(dir / "f.ply", std::ios::binary).rdbuf();
+  BOOST_TEST(all.str().find("format binary_little_endian") != std::string::npos);
+  BOOST_TEST(all.str().find("property float x") != std::string::npos);
+  BOOST_TEST(all.str().find("double") == std::string::npos);
+  // Float rounding of each value: within half an ulp of float at |v| <= 1.
+  BOOST_TEST(all_close(read_ply_points(dir / "f.ply").points, cloud.points, 6e-8));
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(points_without_attributes_and_normalisation) {
   const auto dir = test::temp_dir("ply");
   PointCloud cloud = random_cloud(10, 2, false, false);
-  write_ply_points(dir / "p.ply", cloud);
+  const PlyWriteOptions exact{true, false};  // double, so the values come back bit for bit
+  write_ply_points(dir / "p.ply", cloud, exact);
   const PointCloud back = read_ply_points(dir / "p.ply");
   BOOST_TEST(!back.has_normals());
   BOOST_TEST(!back.has_colours());
@@ -69,7 +85,7 @@ BOOST_AUTO_TEST_CASE(points_without_attributes_and_normalisation) {
   BOOST_CHECK_THROW(read_ply_points(dir / "p.ply", {true, true}), std::invalid_argument);
   // Non-unit normals come back unit length, same direction.
   cloud.normals = 3.0 * cloud.points;
-  write_ply_points(dir / "n.ply", cloud);
+  write_ply_points(dir / "n.ply", cloud, exact);
   const PointCloud unit = read_ply_points(dir / "n.ply");
   BOOST_TEST(all_close(unit.normals, cloud.points.rowwise().normalized(), 1e-15));
   fs::remove_all(dir);

@@ -1,5 +1,6 @@
 // vc3d-reconstruct end to end: outputs on a small sphere, and one-line exit-2 failures on bad
 // input without half-written outputs.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -10,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "test_util.h"
-#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 
 namespace fs = std::filesystem;
 using namespace vc3d::geometry;
@@ -60,8 +61,15 @@ BOOST_AUTO_TEST_CASE(writes_every_output) {
   BOOST_TEST(mls_points > 300);
   BOOST_TEST(constraints.points.rows() == 3 * mls_points);
   BOOST_TEST(constraints.has_colours());
+  BOOST_TEST(constraints.quality.size() == constraints.points.rows());  // f, as MeshLab's quality
+  BOOST_TEST(constraints.quality.maxCoeff() > 0.0);
+  BOOST_TEST(constraints.quality.minCoeff() < 0.0);
   const TriangleMesh mesh = read_ply_mesh(dir / "out/mesh.ply");
   BOOST_TEST(mesh.faces.rows() > 500);
+  // float32 with unit vertex normals pointing out of the sphere (PCL's typed loaders read it).
+  BOOST_TEST(read(dir / "out/mesh.ply").find("property float nx") != std::string::npos);
+  BOOST_TEST(mesh.has_normals());
+  BOOST_TEST((mesh.normals.array() * mesh.vertices.array()).rowwise().sum().minCoeff() > 0.9);
   // The finished run is not replaced without --overwrite (exit 2, its mesh untouched).
   const std::string again = "--input " + (dir / "sphere.ply").string() + " --resolution 16 --set images.size=64 " +
                             "--output-dir " + (dir / "out").string();
@@ -72,6 +80,28 @@ BOOST_AUTO_TEST_CASE(writes_every_output) {
   fs::remove_all(dir);
 }
 
+BOOST_AUTO_TEST_CASE(reads_pcd_xyz_and_writes_obj_or_off) {
+  const fs::path dir = test::temp_dir("tool_formats");
+  const PointCloud sphere = test::sample_sphere(2000, 1.0, Eigen::Vector3d::Zero(), 52);
+  write_points(dir / "sphere.ply", sphere);
+  write_points(dir / "sphere.pcd", sphere);
+  write_points(dir / "sphere.xyz", sphere);
+  const std::string common = " --resolution 20 --set images.size=64 --output-dir ";
+  BOOST_TEST(run("--input " + (dir / "sphere.ply").string() + common + (dir / "ply").string(), dir / "l0.txt") == 0);
+  BOOST_TEST(run("--input " + (dir / "sphere.pcd").string() + " --format obj" + common + (dir / "pcd").string(),
+                 dir / "l1.txt") == 0, read(dir / "l1.txt"));
+  BOOST_TEST(run("--input " + (dir / "sphere.xyz").string() + " --format off" + common + (dir / "xyz").string(),
+                 dir / "l2.txt") == 0, read(dir / "l2.txt"));
+  // The same points in three formats give the same surface (float32 storage in all three).
+  const TriangleMesh a = read_mesh(dir / "ply/mesh.ply"), b = read_mesh(dir / "pcd/mesh.obj"),
+                     c = read_mesh(dir / "xyz/mesh.off");
+  BOOST_TEST(b.faces.rows() == a.faces.rows());
+  BOOST_TEST(c.faces.rows() == a.faces.rows());
+  BOOST_TEST(b.has_normals());
+  BOOST_TEST(!fs::exists(dir / "pcd/mesh.ply"));
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
   const fs::path dir = test::temp_dir("tool");
   const PointCloud sphere = test::sample_sphere(500, 1.0, Eigen::Vector3d::Zero(), 51);
@@ -79,6 +109,12 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
   std::ifstream in(dir / "good.ply", std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::ofstream(dir / "truncated.ply", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  write_points(dir / "good.pcd", sphere);
+  std::ifstream pin(dir / "good.pcd", std::ios::binary);
+  std::string pcd((std::istreambuf_iterator<char>(pin)), std::istreambuf_iterator<char>());
+  std::ofstream(dir / "truncated.pcd", std::ios::binary) << pcd.substr(0, pcd.size() - 7);
+  std::ofstream(dir / "nan.xyz") << "0 0 0 0 0 1\n1 0 nan 0 0 1\n0 1 0 0 0 1\n";
+  std::ofstream(dir / "scan.las") << "LASF";
   const std::string good = (dir / "good.ply").string();
   const struct {
     std::string args;
@@ -93,6 +129,11 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
       {"--input " + good + " --set mls.weight=box", "bad weight"},
       {"--input " + good + " --set mls.radius=-1", "negative radius"},
       {"--input " + good + " --reference " + good, "reference without faces"},
+      {"--input " + (dir / "truncated.pcd").string(), "truncated pcd"},
+      {"--input " + (dir / "nan.xyz").string(), "nan xyz"},
+      {"--input " + (dir / "scan.las").string(), "unknown extension"},
+      {"--input " + good + " --format stl", "mesh format"},
+      {"--input " + good + " --format pcd", "points format for a mesh"},
   };
   int n = 0;
   for (const auto& c : cases) {
@@ -101,6 +142,7 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
     BOOST_TEST(run(c.args + " --resolution 16 --output-dir " + out.string(), log) == 2, c.why);
     const std::string text = read(log);
     BOOST_TEST(text.find("vc3d-reconstruct:") != std::string::npos, c.why);
+    BOOST_TEST(std::count(text.begin(), text.end(), '\n') == 1, c.why << ": " << text);
     BOOST_TEST(!fs::exists(out / "mesh.ply"), c.why);
   }
   BOOST_TEST(run("--help", dir / "help.txt") == 0);

@@ -5,7 +5,7 @@
 #include "surface_run.h"
 #include "tool_main.h"
 #include "vc3d/geometry/mesh_quality.h"
-#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
@@ -16,12 +16,12 @@ int main(int argc, char** argv) {
   vc3d::tools::add_common_options(app, opts, /*config_required=*/false, /*output_required=*/false);
   std::string mesh_path, reference_path;
   g::MeshQualityOptions quality;
-  app.add_option("--mesh", mesh_path, "Mesh PLY to measure")->required();
-  app.add_option("--reference", reference_path, "Reference mesh PLY")->required();
+  app.add_option("--mesh", mesh_path, "Mesh to measure (.ply, .off or .obj)")->required();
+  app.add_option("--reference", reference_path, "Reference mesh (.ply, .off or .obj)")->required();
   app.add_option("--samples", quality.samples, "Samples on each mesh")->check(CLI::Range(100, 100000000));
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     vc3d::tools::configure_threads(opts.threads);
-    const g::TriangleMesh mesh = g::read_ply_mesh(mesh_path), reference = g::read_ply_mesh(reference_path);
+    const g::TriangleMesh mesh = g::read_mesh(mesh_path), reference = g::read_mesh(reference_path);
     nlohmann::json out = vc3d::tools::surface::to_json(g::mesh_quality(mesh, reference, quality));
     out["triangles"] = mesh.faces.rows();
     out["samples_per_mesh"] = quality.samples;

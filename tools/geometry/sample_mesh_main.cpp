@@ -7,12 +7,12 @@
 #include "tool_main.h"
 #include "vc3d/geometry/mesh_quality.h"
 #include "vc3d/geometry/offset_constraints.h"
-#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
   CLI::App app{"vc3d-sample-mesh: writes area-uniform samples of a mesh with their face normals as a "
-               "binary float PLY (positions, normals), with optional Gaussian noise on positions, "
+               "points file (positions, normals; binary float PLY, PCD, XYZ, ... by extension), with optional Gaussian noise on positions, "
                "jittered normals and uniform outliers in the bounding box; seeded",
                "vc3d-sample-mesh"};
   vc3d::tools::CommonOptions opts;
@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
   long long points = 1000000;
   double noise = 0, normal_noise = 0, outliers = 0;
   std::uint32_t seed = 1;
-  app.add_option("--input", input, "Mesh PLY to sample")->required();
+  app.add_option("--input", input, "Mesh to sample (.ply, .off or .obj)")->required();
   app.add_option("--points", points, "Number of samples")->check(CLI::Range(1LL, 2000000000LL));
   app.add_option("--noise", noise,
                  "Standard deviation of Gaussian noise on each coordinate, as a fraction of the "
@@ -33,12 +33,13 @@ int main(int argc, char** argv) {
                  "Fraction of samples replaced by uniform points in the bounding box (0.01: 1%)")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--seed", seed, "Seed of the sampler");
-  app.add_option("--output", output, "Output PLY")->required();
+  app.add_option("--output", output, "Output points, format by extension: .ply (binary float32), .pcd, .xyz, .pwn, .off or .obj")->required();
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     vc3d::tools::configure_threads(opts.threads);
     if (points > 2147483647LL)
       throw vc3d::tools::UsageError("--points = " + std::to_string(points) + "; expected at most 2147483647");
-    const g::TriangleMesh mesh = g::read_ply_mesh(input);
+    (void)g::file_format_of(output);  // a bad extension fails before the work
+    const g::TriangleMesh mesh = g::read_mesh(input);
     g::PointCloud cloud;
     std::cerr << "vc3d-sample-mesh: " << points << " samples of " << mesh.faces.rows() << " triangles\n";
     g::sample_mesh(mesh, int(points), seed, cloud.points, cloud.normals);
@@ -60,9 +61,7 @@ int main(int argc, char** argv) {
         if (len > 0) cloud.normals.row(i) = n / len;
       }
     }
-    g::PlyWriteOptions w;
-    w.float32 = true;
-    g::write_ply_points(output, cloud, w);
+    g::write_points(output, cloud);
     std::cerr << "vc3d-sample-mesh: wrote " << output << "\n";
     return 0;
   });

@@ -7,7 +7,8 @@
 #include "progress.h"
 #include "surface_render.h"
 #include "vc3d/common/atomic_file.h"
-#include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
+#include "vc3d/geometry/vertex_normals.h"
 
 namespace vc3d::tools::surface {
 
@@ -49,7 +50,7 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
                               const std::filesystem::path& out_dir, int image_size, const std::string& label,
-                              const World& world) {
+                              const World& world, geometry::FileFormat mesh_format) {
   std::unique_ptr<Progress> bar;
   std::string stage;
   const auto progress = [&](const std::string& name, std::int64_t done, std::int64_t total) {
@@ -64,7 +65,8 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
   geometry::Reconstruction r = reconstruct_shared(world, input, options, progress, reports);
   if (bar) bar->finish();
   if (world.rank != 0) return RunOutputs{};
-  RunOutputs out = write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size);
+  RunOutputs out =
+      write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size, mesh_format);
   out.metrics["ranks"] = world.size;
   nlohmann::json per_rank = nlohmann::json::array();
   for (const RankReport& q : reports)
@@ -77,14 +79,15 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
 RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry::PointCloud* cloud,
                          const geometry::ReconstructOptions& options, const geometry::TriangleMesh* reference,
                          const geometry::MeshQualityOptions& quality_options,
-                         const std::filesystem::path& out_dir, int image_size) {
+                         const std::filesystem::path& out_dir, int image_size, geometry::FileFormat mesh_format) {
   namespace g = geometry;
   RunOutputs out;
   out.reconstruction = std::move(reconstruction);
   const g::Reconstruction& r = out.reconstruction;
   if (r.mesh.faces.rows() == 0) throw std::runtime_error("the reconstruction has no triangles");
   std::filesystem::create_directories(out_dir);
-  g::write_ply_mesh(out_dir / "mesh.ply", r.mesh);
+  if (!r.mesh.has_normals()) out.reconstruction.mesh.normals = g::vertex_normals(r.mesh);
+  g::write_mesh(out_dir / ("mesh." + g::to_string(mesh_format)), r.mesh);
 
   // Constraints (for reference methods too, so every run shows its input the same way).
   g::OffsetConstraints constraints = r.constraints;
@@ -98,12 +101,11 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
     g::PointCloud coloured;
     coloured.points = constraints.points;
     coloured.colours.resize(constraints.points.rows(), 3);
+    coloured.quality = constraints.values;
     const double scale = std::max(constraints.values.cwiseAbs().maxCoeff(), 1e-300);
     for (Eigen::Index i = 0; i < constraints.points.rows(); ++i)
       coloured.colours.row(i) = diverging_colour(constraints.values(i) / scale).transpose();
-    g::PlyWriteOptions compact;
-    compact.float32 = true;
-    g::write_ply_points(out_dir / "constraints.ply", coloured, compact);
+    g::write_ply_points(out_dir / "constraints.ply", coloured);
   }
   const View view = frame(framed, image_size);
   if (constraints.points.rows() > 0) {

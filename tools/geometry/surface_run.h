@@ -10,6 +10,7 @@
 
 #include "distributed.h"
 #include "vc3d/geometry/mesh_quality.h"
+#include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/reconstruct.h"
 
 namespace vc3d::tools::surface {
@@ -27,21 +28,24 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
                          const geometry::MeshQualityOptions& quality_options,
                          const std::filesystem::path& out_dir, int image_size);
 
-/// The same from a PLY file, streamed for MLS (geometry::reconstruct_file), with progress lines
+/// The same from a point file (any format of point_io.h; binary PLY streamed for MLS (geometry::reconstruct_file), with progress lines
 /// on stderr prefixed by `label`; under MPI the bricks are shared over `world` and only rank 0
 /// writes (the other ranks return empty outputs). metrics.json records `ranks` and `per_rank`.
 RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
                               const std::filesystem::path& out_dir, int image_size, const std::string& label,
-                              const World& world = {});
+                              const World& world = {}, geometry::FileFormat mesh_format = geometry::FileFormat::ply);
 
-/// Writes the outputs of a finished reconstruction (mesh.ply, constraints, pictures, metrics.json)
-/// and returns them; `cloud` (may be null) gives reference methods their constraints picture.
+/// Writes the outputs of a finished reconstruction (mesh.<ply|obj|off> with vertex normals, float32
+/// binary for PLY; constraints.ply with f as the `quality` property and as colours; pictures;
+/// metrics.json) and returns them; `cloud` (may be null) gives reference methods their
+/// constraints picture.
 RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry::PointCloud* cloud,
                          const geometry::ReconstructOptions& options, const geometry::TriangleMesh* reference,
                          const geometry::MeshQualityOptions& quality_options,
-                         const std::filesystem::path& out_dir, int image_size);
+                         const std::filesystem::path& out_dir, int image_size,
+                         geometry::FileFormat mesh_format = geometry::FileFormat::ply);
 
 /// Peak resident memory of this process so far (bytes; getrusage).
 std::int64_t peak_rss_bytes();

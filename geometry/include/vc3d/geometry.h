@@ -2,6 +2,8 @@
 // Umbrella header of vc3d::geometry.
 #include "vc3d/geometry/types.h"
 #include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
+#include "vc3d/geometry/vertex_normals.h"
 #include "vc3d/geometry/grid.h"
 #include "vc3d/geometry/point_bins.h"
 #include "vc3d/geometry/offset_constraints.h"

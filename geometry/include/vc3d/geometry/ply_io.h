@@ -1,7 +1,8 @@
 #pragma once
 // PLY input and output for point clouds (positions, normals, colours) and triangle meshes.
 // Reading accepts ASCII and binary (little or big endian) files with float or double (or any
-// integer) properties; writing produces ASCII or binary little-endian files, atomically.
+// integer) properties; writing produces ASCII or binary little-endian files (float32 by
+// default), atomically. Other formats (PCD, XYZ, PWN, OFF, OBJ): point_io.h.
 
 #include <cstdint>
 #include <filesystem>
@@ -11,7 +12,7 @@
 
 namespace vc3d::geometry {
 
-/// Options of read_ply_points.
+/// Options of read_ply_points (and of read_points for every format).
 struct PlyReadOptions {
   bool require_normals = false;  // throw when the file has no nx/ny/nz properties
   bool normalise_normals = true; // rescale every normal to unit length (zero normals throw)
@@ -20,10 +21,11 @@ struct PlyReadOptions {
 /// Options of write_ply_points / write_ply_mesh.
 struct PlyWriteOptions {
   bool binary = true;    // binary_little_endian; false writes ASCII
-  bool float32 = false;  // store coordinates and normals as float instead of double
+  bool float32 = true;   // coordinates, normals and quality as float (what PCL's typed loaders,
+                         // MeshLab and CloudCompare expect); false stores double
 };
 
-/// Reads the vertices of a PLY file: x/y/z, and nx/ny/nz and red/green/blue when present
+/// Reads the vertices of a PLY file: x/y/z, and nx/ny/nz, red/green/blue and quality when present
 /// (colours are mapped from 8-bit to [0, 1]). Faces, if any, are ignored.
 /// The header is checked against the file size before any data is read, so a header that claims
 /// more data than the file holds (or a truncated file) fails without allocating what it claims.
@@ -60,17 +62,19 @@ class PlyPointStream {
   std::unique_ptr<State> state_;
 };
 
-/// Reads a triangle mesh (vertex x/y/z and face vertex_indices; polygons are fan-triangulated).
+/// Reads a triangle mesh (vertex x/y/z, nx/ny/nz when present, and face vertex_indices; polygons
+/// are fan-triangulated).
 /// Throws as read_ply_points, plus std::runtime_error when the file has no faces and
 /// std::invalid_argument when a face index is out of range.
 TriangleMesh read_ply_mesh(const std::filesystem::path& path);
 
-/// Writes a point cloud (normals and colours when present) atomically.
+/// Writes a point cloud (normals, colours and quality when present) atomically.
 /// Throws std::invalid_argument for an inconsistent cloud, std::runtime_error on IO failure.
 void write_ply_points(const std::filesystem::path& path, const PointCloud& cloud,
                       const PlyWriteOptions& options = {});
 
-/// Writes a triangle mesh atomically (faces as `list uchar int vertex_indices`).
+/// Writes a triangle mesh atomically (vertex normals when present; faces as
+/// `list uchar int vertex_indices`).
 /// Throws std::invalid_argument for an inconsistent mesh, std::runtime_error on IO failure.
 void write_ply_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                     const PlyWriteOptions& options = {});

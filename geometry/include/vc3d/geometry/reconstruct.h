@@ -92,10 +92,14 @@ using ReconstructProgress = std::function<void(const std::string& stage, std::in
 Reconstruction reconstruct(const PointCloud& cloud, const ReconstructOptions& options = {},
                            const ReconstructProgress& progress = {});
 
-/// The same reconstruction from a PLY file read in chunks (binary or ASCII, float or double): two
-/// passes over the file (bounding box, then binning), so a scan larger than memory works when
-/// its representatives fit. Equal to reconstruct(read_ply_points(path), options) for MLS; the
-/// reference methods read the file whole.
+/// Throws std::invalid_argument naming the first option of `options` out of range (what
+/// reconstruct checks before any work; tools call it before they write anything).
+void validate(const ReconstructOptions& options);
+
+/// The same reconstruction from a point file of any format of point_io.h (PLY, PCD, XYZ, PWN,
+/// OFF, OBJ). Binary PLY is read in chunks, in two passes (bounding box, then binning), so a scan
+/// larger than memory works when its representatives fit; other formats are read whole. Equal
+/// to reconstruct(read_points(path), options) for MLS; the reference methods read the file whole.
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
                                 const ReconstructProgress& progress = {});
 
