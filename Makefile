@@ -40,7 +40,7 @@ test: test-deps build
 # $(FUZZ_BUILD)/artifacts/<target>-crash-*. Never part of `make test`.
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
-FUZZ_TARGETS := ply blender config checkpoint cube_meta
+FUZZ_TARGETS := ply points blender config checkpoint cube_meta
 SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 SAN_ENV := ASAN_OPTIONS=detect_leaks=0:detect_container_overflow=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 

@@ -11,6 +11,7 @@
 #include "bindings.h"
 #include "vc3d/geometry/normals.h"
 #include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/reconstruct.h"
 
 namespace py = pybind11;
@@ -120,25 +121,58 @@ Raises ValueError for bad input or options, RuntimeError when a stage fails.)");
 minimum spanning tree (Hoppe et al. 1992) so a closed object's normals point outwards.
 Raises ValueError for fewer than 3 points, non-finite points or k out of [3, 200].)");
 
+  const auto cloud_dict = [](const g::PointCloud& c) {
+    py::dict d;
+    d["points"] = to_numpy(c.points);
+    if (c.has_normals()) d["normals"] = to_numpy(c.normals);
+    if (c.has_colours()) d["colors"] = to_numpy(c.colours);
+    if (c.has_quality()) d["quality"] = py::array_t<double>(c.quality.size(), c.quality.data());
+    return d;
+  };
+  m.def(
+      "read_points",
+      [cloud_dict](const std::filesystem::path& path) {
+        g::PointCloud c;
+        {
+          py::gil_scoped_release release;
+          c = g::read_points(path);
+        }
+        return cloud_dict(c);
+      },
+      py::arg("path"),
+      R"(Reads the points of a .ply, .pcd, .xyz, .pwn, .off or .obj file (by extension): a dict as
+read_ply returns. PCD points whose x, y and z are all NaN (invalid points of an organised scan)
+are left out. Raises RuntimeError for a file that cannot be read or is truncated, ValueError for
+non-finite values, zero normals or an unknown extension.)");
+
+  m.def(
+      "read_mesh",
+      [](const std::filesystem::path& path) {
+        g::TriangleMesh mesh;
+        {
+          py::gil_scoped_release release;
+          mesh = g::read_mesh(path);
+        }
+        return py::make_tuple(to_numpy(mesh.vertices), to_numpy(mesh.faces));
+      },
+      py::arg("path"),
+      "Reads a triangle mesh from .ply, .off or .obj: (vertices (V, 3) float64, faces (F, 3) int32).");
+
   m.def(
       "read_ply",
-      [](const std::filesystem::path& path) {
+      [cloud_dict](const std::filesystem::path& path) {
         g::PointCloud c;
         {
           py::gil_scoped_release release;
           c = g::read_ply_points(path);
         }
-        py::dict d;
-        d["points"] = to_numpy(c.points);
-        if (c.has_normals()) d["normals"] = to_numpy(c.normals);
-        if (c.has_colours()) d["colors"] = to_numpy(c.colours);
-        return d;
+        return cloud_dict(c);
       },
       py::arg("path"),
       R"(Reads the vertices of a PLY file (ASCII or binary, float, double or integer properties).
 
-Returns a dict: 'points' (N, 3) float64, and 'normals' (N, 3, unit length) and 'colors' (N, 3 in
-[0, 1]) when the file has them. Faces are ignored (read_ply_mesh reads them).
+Returns a dict: 'points' (N, 3) float64, and 'normals' (N, 3, unit length), 'colors' (N, 3 in
+[0, 1]) and 'quality' (N,) when the file has them. Faces are ignored (read_ply_mesh reads them).
 Raises RuntimeError when the file cannot be read or is not a valid PLY file, ValueError for
 non-finite values or zero normals.)");
 
@@ -158,9 +192,10 @@ non-finite values or zero normals.)");
   m.def(
       "write_ply",
       [](const std::filesystem::path& path, const py::object& points, const py::object& normals,
-         const py::object& colors, const py::object& faces, bool binary) {
+         const py::object& colors, const py::object& faces, bool binary, bool float32) {
         g::PlyWriteOptions options;
         options.binary = binary;
+        options.float32 = float32;
         if (!faces.is_none()) {
           if (!normals.is_none() || !colors.is_none())
             throw py::value_error("write_ply: normals and colors are written for point clouds only, not with faces");
@@ -176,10 +211,10 @@ non-finite values or zero normals.)");
         g::write_ply_points(path, cloud, options);
       },
       py::arg("path"), py::arg("points"), py::arg("normals") = py::none(), py::arg("colors") = py::none(),
-      py::arg("faces") = py::none(), py::kw_only(), py::arg("binary") = true,
+      py::arg("faces") = py::none(), py::kw_only(), py::arg("binary") = true, py::arg("float32") = true,
       R"(Writes a PLY file atomically: a point cloud (points, optional normals and colors in [0, 1],
-each (N, 3)) or, with faces (F, 3), a triangle mesh. Coordinates are stored as double;
-binary=False writes ASCII. Raises ValueError for inconsistent arrays, RuntimeError on IO failure.)");
+each (N, 3)) or, with faces (F, 3), a triangle mesh. Coordinates are stored as float32 (what
+PCL, MeshLab and CloudCompare expect); float32=False stores double; binary=False writes ASCII. Raises ValueError for inconsistent arrays, RuntimeError on IO failure.)");
 }
 
 }  // namespace vc3d::python

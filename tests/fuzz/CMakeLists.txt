@@ -26,6 +26,7 @@ function(vc3d_add_fuzzer name)
 endfunction()
 
 vc3d_add_fuzzer(ply LIBS vc3d::geometry)
+vc3d_add_fuzzer(points LIBS vc3d::geometry)
 vc3d_add_fuzzer(blender LIBS vc3d::rendering)
 vc3d_add_fuzzer(config LIBS vc3d_tool_support)
 vc3d_add_fuzzer(checkpoint LIBS vc3d::rendering)

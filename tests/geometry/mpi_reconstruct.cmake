@@ -1,5 +1,5 @@
 # vc3d-reconstruct under mpirun with 2 and 3 ranks writes the same mesh.ply, byte for byte, as one
-# process (bricks of 24 cells, so every rank holds several). Run by CTest when MPI is found.
+# process (bricks of 24 cells, so every rank holds several), and reports the whole narrow band. Run by CTest when MPI is found.
 # -D TOOL=... -D MPIEXEC=... -D WORK=...
 file(REMOVE_RECURSE ${WORK})
 set(ENV{OMPI_ALLOW_RUN_AS_ROOT} 1)
@@ -9,6 +9,8 @@ execute_process(COMMAND ${TOOL} ${args} --output-dir ${WORK}/np1 RESULT_VARIABLE
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "one process failed (${rc}): ${log}")
 endif()
+file(READ ${WORK}/np1/metrics.json metrics1)
+string(JSON evaluated1 GET "${metrics1}" narrow_band evaluated_vertices)
 foreach(np 2 3)
   execute_process(COMMAND ${MPIEXEC} --oversubscribe -np ${np} ${TOOL} ${args} --output-dir ${WORK}/np${np}
                   RESULT_VARIABLE rc ERROR_VARIABLE log TIMEOUT 300)
@@ -26,6 +28,11 @@ foreach(np 2 3)
   string(JSON boundary GET "${metrics}" boundary_edges)
   if(NOT ranks EQUAL np OR NOT per_rank EQUAL np)
     message(FATAL_ERROR "metrics.json records ${ranks} ranks and ${per_rank} per-rank reports; expected ${np}")
+  endif()
+  # The narrow band's counts are summed over the ranks: the whole band, as one process evaluates.
+  string(JSON evaluated GET "${metrics}" narrow_band evaluated_vertices)
+  if(NOT evaluated EQUAL evaluated1)
+    message(FATAL_ERROR "np ${np} evaluated ${evaluated} band vertices, one process ${evaluated1}")
   endif()
   message(STATUS "np ${np}: same mesh as one process, ${boundary} boundary edges (the scan's holes)")
 endforeach()

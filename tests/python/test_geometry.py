@@ -32,13 +32,45 @@ def test_point_cloud_round_trip(tmp_path, binary):
     normals = sphere_points(100)
     colors = rng.integers(0, 256, size=(100, 3)) / 255.0  # 8-bit colours survive exactly
     path = tmp_path / "cloud.ply"
-    vc3d.write_ply(path, points, normals, colors, binary=binary)
+    vc3d.write_ply(path, points, normals, colors, binary=binary, float32=False)
     back = vc3d.read_ply(str(path))  # str and pathlib paths both work
     np.testing.assert_array_equal(back["points"], points) if binary else \
         np.testing.assert_allclose(back["points"], points, rtol=1e-15)
     np.testing.assert_allclose(back["normals"], normals, atol=1e-15)
     np.testing.assert_allclose(back["colors"], colors, atol=1e-15)
     assert "normals" not in vc3d.read_ply(_write_points_only(tmp_path, points))
+
+
+@pytest.mark.parametrize("ext", ["ply", "pcd", "xyz", "off", "obj"])
+def test_every_point_format_round_trips_at_float_precision(tmp_path, ext):
+    rng = np.random.default_rng(1)
+    points = rng.normal(size=(50, 3))
+    normals = sphere_points(50)
+    vc3d.write_ply(tmp_path / "c.ply", points, normals)  # float32 by default
+    reference = vc3d.read_ply(tmp_path / "c.ply")
+    np.testing.assert_array_equal(reference["points"], points.astype(np.float32).astype(np.float64))
+    if ext != "ply":
+        # The same float values written by NumPy as XYZ, NOFF, OBJ and binary PCD text/bytes.
+        if ext == "xyz":
+            np.savetxt(tmp_path / "c.xyz", np.hstack([reference["points"], reference["normals"]]), fmt="%.9g")
+        elif ext == "off":
+            with open(tmp_path / "c.off", "w") as f:
+                f.write("NOFF\n%d 0 0\n" % len(points))
+                np.savetxt(f, np.hstack([reference["points"], reference["normals"]]), fmt="%.9g")
+        elif ext == "obj":
+            with open(tmp_path / "c.obj", "w") as f:
+                np.savetxt(f, reference["points"], fmt="v %.9g %.9g %.9g")
+                np.savetxt(f, reference["normals"], fmt="vn %.9g %.9g %.9g")
+        else:
+            with open(tmp_path / "c.pcd", "wb") as f:
+                f.write(b"VERSION 0.7\nFIELDS x y z nx ny nz\nSIZE 4 4 4 4 4 4\nTYPE F F F F F F\n"
+                        b"COUNT 1 1 1 1 1 1\nWIDTH %d\nHEIGHT 1\nPOINTS %d\nDATA binary\n" % (len(points), len(points)))
+                f.write(np.hstack([reference["points"], reference["normals"]]).astype("<f4").tobytes())
+    back = vc3d.read_points(tmp_path / ("c." + ext))
+    np.testing.assert_allclose(back["points"], reference["points"], atol=1e-7)
+    np.testing.assert_allclose(back["normals"], reference["normals"], atol=1e-7)
+    with pytest.raises(ValueError, match="extension"):
+        vc3d.read_points(tmp_path / "c.las")
 
 
 def _write_points_only(tmp_path, points):
@@ -126,4 +158,5 @@ def test_reconstruct_equals_the_tool_on_the_bunny(bunny_path, tmp_path):
     vertices, faces = vc3d.reconstruct(cloud["points"], cloud["normals"], degree=1, resolution=resolution)
     assert len(faces) > 5000
     np.testing.assert_array_equal(faces, tool_faces)
-    np.testing.assert_array_equal(vertices, tool_vertices)
+    # The tool writes float32 PLY: its vertices are the binding's, rounded to float.
+    np.testing.assert_array_equal(vertices.astype(np.float32).astype(np.float64), tool_vertices)

@@ -119,11 +119,17 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   share.count = world.size;
   geometry::Reconstruction r =
       geometry::reconstruct_file_share(input, options, &share, world.rank == 0 ? progress : geometry::ReconstructProgress{});
-  const double mine[3] = {double(r.bricks),
-                          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-                          double(peak_rss())};
-  std::vector<double> all(3 * std::size_t(world.size));
-  MPI_Gather(mine, 3, MPI_DOUBLE, all.data(), 3, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  // Per rank: bricks, seconds, peak memory, and its share of the narrow band's counts (summed on
+  // rank 0, so metrics.json reports the whole band, not rank 0's part of it).
+  constexpr int kFields = 6;
+  const double mine[kFields] = {double(r.bricks),
+                                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                                double(peak_rss()),
+                                double(r.mls_stats.active_blocks),
+                                double(r.mls_stats.evaluated_vertices),
+                                double(r.mls_stats.outside_vertices)};
+  std::vector<double> all(kFields * std::size_t(world.size));
+  MPI_Gather(mine, kFields, MPI_DOUBLE, all.data(), kFields, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   const std::vector<char> bytes = pack(share);
   if (bytes.size() > std::size_t(std::numeric_limits<int>::max()))
     throw std::runtime_error("rank " + std::to_string(world.rank) + " holds " + std::to_string(bytes.size()) +
@@ -157,10 +163,15 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   r.stages.push_back({"weld", weld_s});
   r.total_seconds += weld_s;
   r.bricks = 0;
+  r.mls_stats.active_blocks = r.mls_stats.evaluated_vertices = r.mls_stats.outside_vertices = 0;
   reports.clear();
   for (int q = 0; q < world.size; ++q) {
-    reports.push_back({std::int64_t(all[3 * q]), all[3 * q + 1], std::int64_t(all[3 * q + 2])});
+    const double* f = &all[std::size_t(kFields * q)];
+    reports.push_back({std::int64_t(f[0]), f[1], std::int64_t(f[2])});
     r.bricks += reports.back().bricks;
+    r.mls_stats.active_blocks += std::int64_t(f[3]);
+    r.mls_stats.evaluated_vertices += std::int64_t(f[4]);
+    r.mls_stats.outside_vertices += std::int64_t(f[5]);
   }
   return r;
 #else
