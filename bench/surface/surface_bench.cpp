@@ -3,17 +3,100 @@
 // the scanned mesh, in one run. Prints JSON on stdout; ratios are against CGAL's Poisson and the
 // dense grid measured in the same run.
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <random>
+#include <sstream>
 
+#include <nanoflann.hpp>
 #include <nlohmann/json.hpp>
 
 #include "tool_main.h"
 #include "vc3d/geometry/mesh_quality.h"
+#include "vc3d/geometry/offset_constraints.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/geometry/reconstruct.h"
 
 namespace g = vc3d::geometry;
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// A bare nanoflann kd-tree over the input: the floor of the constraint step, which needs one
+// nearest-neighbour query per offset point (3N of them) over the same tree.
+struct BareTree {
+  const g::Points& points;
+  std::size_t kdtree_get_point_count() const { return std::size_t(points.rows()); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const { return points(Eigen::Index(i), Eigen::Index(d)); }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using BareIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, BareTree>, BareTree, 3>;
+
+// Two concentric spheres 1% of the radius apart (a thin feature, so eps must shrink), n points in
+// all, outward normals; seeded.
+g::PointCloud two_spheres(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  g::PointCloud c;
+  c.points.resize(n, 3);
+  c.normals.resize(n, 3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::RowVector3d d(gauss(rng), gauss(rng), gauss(rng));
+    d.normalize();
+    c.normals.row(i) = d;
+    c.points.row(i) = (i % 2 ? 1.0 : 0.99) * d;
+  }
+  return c;
+}
+
+// Offset constraints at each size against the bare kd-tree's 3N queries, and the validity of every
+// eps (each offset point's nearest input point is its own point, ties allowed).
+nlohmann::json constraint_scaling(const std::vector<int>& sizes) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int n : sizes) {
+    const g::PointCloud cloud = two_spheres(n, 11);
+    g::OffsetConstraintOptions o;
+    o.initial_epsilon = 0.05;  // 5% of the radius: far above the 1% gap, so most points shrink
+    auto t0 = std::chrono::steady_clock::now();
+    const g::OffsetConstraints c = g::make_offset_constraints(cloud, o);
+    const double constraints_s = seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    const BareTree adaptor{cloud.points};
+    BareIndex index(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    index.buildIndex();
+    std::int64_t invalid = 0;
+    for (Eigen::Index i = 0; i < c.points.rows(); ++i) {
+      std::size_t nearest = 0;
+      double d2 = 0;
+      nanoflann::KNNResultSet<double, std::size_t> result(1);
+      result.init(&nearest, &d2);
+      const double q[3] = {c.points(i, 0), c.points(i, 1), c.points(i, 2)};
+      index.findNeighbors(result, q, nanoflann::SearchParams(10));
+      const Eigen::Index own = i % n;  // constraints in three blocks: p, p + eps n, p - eps n
+      const double own_d2 = (c.points.row(i) - cloud.points.row(own)).squaredNorm();
+      if (own_d2 > d2 * (1 + 1e-12) + 1e-300) ++invalid;
+    }
+    const double tree_s = seconds_since(t0);
+    const double nlogn = double(n) * std::log2(double(n));
+    rows.push_back({{"points", n},
+                    {"constraints_s", constraints_s},
+                    {"bare_kdtree_3n_queries_s", tree_s},
+                    {"ratio_to_bare_kdtree", constraints_s / tree_s},
+                    {"constraints_ns_per_n_log2_n", 1e9 * constraints_s / nlogn},
+                    {"mean_epsilon", c.epsilon.mean()},
+                    {"offsets_whose_nearest_point_is_not_their_own", invalid}});
+    std::cerr << "vc3d-bench-surface: constraints of " << n << " points: " << constraints_s << " s ("
+              << constraints_s / tree_s << "x the bare kd-tree's 3N queries)\n";
+  }
+  return rows;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"vc3d-bench-surface: MLS and reference reconstructions, time against quality (JSON)", "vc3d-bench-surface"};
@@ -27,8 +110,25 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Threads (0: all cores)");
   app.add_option("--samples", samples, "Quality samples per mesh");
   app.add_flag("--quick", quick, "Resolutions 64 and 128 only, no dense baseline");
+  std::string constraint_sizes;
+  app.add_option("--constraint-scaling", constraint_sizes,
+                 "Only time the offset-constraint step on two close spheres of these sizes (e.g. "
+                 "100000,500000) against a bare kd-tree's queries, and check every epsilon");
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const int used_threads = vc3d::tools::configure_threads(threads);
+    if (!constraint_sizes.empty()) {
+      std::vector<int> sizes;
+      std::stringstream list(constraint_sizes);
+      for (std::string item; std::getline(list, item, ',');) {
+        const int n = std::stoi(item);
+        if (n < 10) throw vc3d::tools::UsageError("--constraint-scaling size " + item + "; expected >= 10");
+        sizes.push_back(n);
+      }
+      nlohmann::json out{{"benchmark", "surface-constraint-scaling"}, {"threads", used_threads},
+                         {"rows", constraint_scaling(sizes)}};
+      std::cout << out.dump(2) << std::endl;
+      return 0;
+    }
     const g::PointCloud cloud = g::read_ply_points(input);
     const g::TriangleMesh ref = g::read_ply_mesh(reference);
     g::MeshQualityOptions qo;

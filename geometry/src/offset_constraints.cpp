@@ -15,35 +15,43 @@ double bounding_box_diagonal(const Points& points) {
   return (points.colwise().maxCoeff() - points.colwise().minCoeff()).norm();
 }
 
-double mean_point_spacing(const Points& points) {
-  if (points.rows() < 2) return 0.0;
+std::pair<std::int64_t, std::int64_t> nearest_spacing_sum(const Points& points, double unit,
+                                                          const std::vector<char>& owned) {
+  if (!(unit > 0) || !std::isfinite(unit))
+    throw std::invalid_argument("nearest_spacing_sum: unit = " + std::to_string(unit) + "; expected > 0");
+  if (!owned.empty() && Eigen::Index(owned.size()) != points.rows())
+    throw std::invalid_argument("nearest_spacing_sum: owned has " + std::to_string(owned.size()) +
+                                " entries; expected " + std::to_string(points.rows()));
+  if (points.rows() < 2) return {0, 0};
   const detail::KdTree tree(points);
-  // Per-point distances, then one sum in point order: the same mean for any thread count.
-  std::vector<double> nearest(std::size_t(points.rows()), 0.0);
-#pragma omp parallel
+  std::int64_t sum = 0, counted = 0;
+#pragma omp parallel reduction(+ : sum, counted)
   {
     std::vector<std::size_t> idx;
     std::vector<double> d2;
 #pragma omp for schedule(static)
     for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      if (!owned.empty() && !owned[std::size_t(i)]) continue;
       const double q[3] = {points(i, 0), points(i, 1), points(i, 2)};
-      // Skip duplicates: the first neighbour at a positive distance among the 8 nearest.
       tree.knn(q, 8, idx, d2);
       for (double d : d2) {
         if (d > 0) {
-          nearest[std::size_t(i)] = std::sqrt(d);
+          sum += std::llround(std::sqrt(d) / unit);
+          ++counted;
           break;
         }
       }
     }
   }
-  double sum = 0;
-  std::int64_t counted = 0;
-  for (double d : nearest) {
-    sum += d;
-    counted += d > 0 ? 1 : 0;
-  }
-  return counted > 0 ? sum / double(counted) : 0.0;
+  return {sum, counted};
+}
+
+double mean_point_spacing(const Points& points) {
+  const double diagonal = bounding_box_diagonal(points);
+  if (points.rows() < 2 || !(diagonal > 0)) return 0.0;
+  const double unit = std::ldexp(diagonal, -30);
+  const auto [sum, counted] = nearest_spacing_sum(points, unit);
+  return counted > 0 ? double(sum) * unit / double(counted) : 0.0;
 }
 
 OffsetConstraints make_offset_constraints(const PointCloud& cloud,

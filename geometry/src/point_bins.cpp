@@ -118,6 +118,7 @@ BinnedCloud PointBins::representatives() const {
       const Eigen::Vector3d n(s.sum_n[3 * c], s.sum_n[3 * c + 1], s.sum_n[3 * c + 2]);
       if (!(n.norm() > kMinMeanNormal * s.count[c])) {
         ++out.dropped_normals;
+        out.dropped_keys.push_back(s.keys[c]);
         continue;
       }
     }
@@ -128,12 +129,14 @@ BinnedCloud PointBins::representatives() const {
   if (has_n) out.cloud.normals.resize(m, 3);
   if (has_c) out.cloud.colours.resize(m, 3);
   out.counts.resize(kept.size());
+  out.keys.resize(kept.size());
   out.input_points = s.input;
 #pragma omp parallel for schedule(static)
   for (Eigen::Index r = 0; r < m; ++r) {
     const std::uint32_t c = kept[std::size_t(r)];
     const double k = s.count[c];
     out.counts[std::size_t(r)] = s.count[c];
+    out.keys[std::size_t(r)] = s.keys[c];
     for (int a = 0; a < 3; ++a) out.cloud.points(r, a) = k == 1 ? s.sum_p[3 * c + a] : s.sum_p[3 * c + a] / k;
     if (has_n) {
       const Eigen::Vector3d n(s.sum_n[3 * c], s.sum_n[3 * c + 1], s.sum_n[3 * c + 2]);

@@ -52,10 +52,27 @@ void trim_far_faces(GridMesh& part, const detail::KdTree& tree, double max_dista
 // when missing and flipped when they point inwards.
 struct Prepared {
   PointCloud cloud;
-  double mean_count = 1.0;  // input points per point of `cloud`
+  double mean_count = 1.0;  // input points per point of `cloud` (the whole input's)
   bool binned = false, estimated = false, flipped = false;
-  std::int64_t input_points = 0;
+  std::int64_t input_points = 0;   // the whole input's
+  std::int64_t mls_points = 0;     // points of `cloud` over every process
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // the input's bounding-box centre and diagonal
+  double diagonal = 0;
+  std::vector<char> owned;          // points of `cloud` this process owns (empty: all)
+  const BrickShare* share = nullptr;  // sums over processes (null: one process)
 };
+
+void set_bounds(Prepared& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  p.centre = 0.5 * (lo + hi);
+  p.diagonal = (hi - lo).norm();
+}
+
+// Replaces each entry by its sum over the processes of p.share (as is with one process).
+void sum_over(const Prepared& p, std::vector<std::int64_t>& values) {
+  if (p.share && p.share->count > 1) p.share->sum_over_processes(values);
+}
+
+bool owns(const Prepared& p, Eigen::Index i) { return p.owned.empty() || p.owned[std::size_t(i)]; }
 
 PointBins make_bins(const Grid3& grid, const ReconstructOptions& options) {
   return PointBins(grid.origin, options.bin_voxels * grid.voxel_size);
@@ -68,13 +85,15 @@ void orient(Prepared& p, const ReconstructOptions& options, Stopwatch& clock) {
     p.estimated = true;
     clock.lap("normals");
   }
-  if (options.flip_inward_normals && p.cloud.points.rows() > 0) {
-    const Eigen::RowVector3d centre =
-        0.5 * (p.cloud.points.colwise().minCoeff() + p.cloud.points.colwise().maxCoeff());
-    double outward = 0;
+  if (options.flip_inward_normals) {
+    // The vote in fixed point (2^-20 of the diagonal): exact, so any split of the points agrees.
+    const Eigen::RowVector3d centre = p.centre.transpose();
+    const double unit = std::ldexp(std::max(p.diagonal, 1e-300), -20);
+    std::vector<std::int64_t> outward{0};
     for (Eigen::Index i = 0; i < p.cloud.points.rows(); ++i)
-      outward += (p.cloud.points.row(i) - centre).dot(p.cloud.normals.row(i));
-    if (outward < 0) {
+      if (owns(p, i)) outward[0] += std::llround((p.cloud.points.row(i) - centre).dot(p.cloud.normals.row(i)) / unit);
+    sum_over(p, outward);
+    if (outward[0] < 0) {
       p.cloud.normals = -p.cloud.normals;
       p.flipped = true;
     }
@@ -87,17 +106,22 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
                        BrickShare* share = nullptr) {
   r.grid = grid;
   r.input_points = p.input_points;
-  r.mls_points = p.cloud.points.rows();
+  r.mls_points = p.mls_points;
   r.binned = p.binned;
   r.normals_estimated = p.estimated;
   r.normals_flipped = p.flipped;
-  const double spacing = mean_point_spacing(p.cloud.points);
+  // Mean nearest-neighbour spacing, summed exactly over the owned points of every process.
+  const double unit = std::ldexp(std::max(p.diagonal, 1e-300), -30);
+  const auto [spacing_units, spaced] = nearest_spacing_sum(p.cloud.points, unit, p.owned);
+  std::vector<std::int64_t> spacing_sum{spacing_units, spaced};
+  sum_over(p, spacing_sum);
+  const double spacing = spacing_sum[1] > 0 ? double(spacing_sum[0]) * unit / double(spacing_sum[1]) : 0.0;
   const double radius = options.mls.radius > 0 ? options.mls.radius
                                                : auto_support_radius(spacing, p.mean_count, options, grid.voxel_size);
   const double trim = options.trim_factor * std::max(spacing / std::sqrt(p.mean_count), grid.voxel_size);
   if (options.mesher == Mesher::cgal) {
     OffsetConstraintOptions co = options.constraints;
-    if (co.initial_epsilon == 0) co.initial_epsilon = initial_offset(bounding_box_diagonal(p.cloud.points), radius);
+    if (co.initial_epsilon == 0) co.initial_epsilon = initial_offset(p.diagonal, radius);
     r.constraints = make_offset_constraints(p.cloud, co);
     clock.lap("constraints");
     MlsOptions o = options.mls;
@@ -113,16 +137,38 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   // constraints (a dense scan's support is a few voxels, far below 1% of the diagonal).
   ReconstructOptions resolved = options;
   if (resolved.constraints.initial_epsilon == 0)
-    resolved.constraints.initial_epsilon = initial_offset(bounding_box_diagonal(p.cloud.points), radius);
+    resolved.constraints.initial_epsilon = initial_offset(p.diagonal, radius);
   const BrickLayout layout = brick_layout(grid, options.brick_cells);
   std::vector<std::int64_t> all;
-  for (std::int64_t b = 0; b < layout.count(); ++b)
-    if (!share || b % share->count == share->index) all.push_back(b);
-  BrickMeshes meshes = mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress);
+  if (share && share->slab) {
+    // What a slab's bricks read from outside it: constraints within the support of a band vertex
+    // (and of their points' outlier and offset tests, another support), the band and a block.
+    const double needed = 2 * radius + (options.mls.band_voxels + options.mls.block_size + 2) * grid.voxel_size;
+    if (needed > options.halo_voxels * grid.voxel_size)
+      throw std::runtime_error("reconstruct: the support radius " + std::to_string(radius) + " needs a halo of " +
+                               std::to_string(needed / grid.voxel_size) + " voxels between processes; halo_voxels is " +
+                               std::to_string(options.halo_voxels) + " (set halo_voxels to at least that)");
+    const int a = share->axis;
+    for (std::int64_t b = 0; b < layout.count(); ++b) {
+      const std::int64_t index[3] = {b % layout.bricks.x(), (b / layout.bricks.x()) % layout.bricks.y(),
+                                     b / (std::int64_t(layout.bricks.x()) * layout.bricks.y())};
+      if (index[a] >= share->first_layer && index[a] < share->end_layer) all.push_back(b);
+    }
+  } else {
+    for (std::int64_t b = 0; b < layout.count(); ++b)
+      if (!share || b % share->count == share->index) all.push_back(b);
+  }
+  // A slab without points (more processes than occupied layers) meshes nothing, but still takes
+  // part in the sums below.
+  BrickMeshes meshes = p.cloud.points.rows() == 0 ? BrickMeshes{}
+                                                  : mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress,
+                                                                    p.owned.empty() ? nullptr : &p.owned);
   r.constraints = std::move(meshes.constraints);
   r.mls_stats = meshes.stats;
   r.bricks = meshes.bricks;
-  r.outliers = meshes.outliers;
+  std::vector<std::int64_t> outliers{meshes.outliers};
+  if (share && share->slab) sum_over(p, outliers);
+  r.outliers = outliers[0];
   clock.lap("mls-bricks");
   if (share) {
     share->parts = std::move(meshes.parts);
@@ -147,6 +193,7 @@ void validate(const ReconstructOptions& options) {
   if (!(options.bin_voxels >= 0) || options.bin_voxels > 16) fail("bin_voxels", options.bin_voxels, "[0, 16]");
   if (!(options.bin_min_points >= 1) || !std::isfinite(options.bin_min_points))
     fail("bin_min_points", options.bin_min_points, ">= 1");
+  if (!(options.halo_voxels >= 0) || options.halo_voxels > 4096) fail("halo_voxels", options.halo_voxels, "[0, 4096]");
 }
 
 std::string to_string(SurfaceMethod method) {
@@ -209,7 +256,10 @@ double auto_support_radius(double mean_spacing, double mean_count, const Reconst
 
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
-                            const ReconstructProgress& progress) {
+                            const ReconstructProgress& progress, const std::vector<char>* owned) {
+  if (owned && Eigen::Index(owned->size()) != oriented.points.rows())
+    throw std::invalid_argument("mls_mesh_bricks: owned has " + std::to_string(owned->size()) + " entries; expected " +
+                                std::to_string(oriented.points.rows()));
   BrickMeshes out;
   // Outliers: points with fewer than outlier_neighbours others within the support.
   PointCloud kept_points;
@@ -227,9 +277,10 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
         keep[std::size_t(i)] = std::int64_t(matches.size()) - 1 >= options.outlier_neighbours;
       }
     }
-    out.outliers = std::count(keep.begin(), keep.end(), 0);
-    if (out.outliers > 0) {
-      const Eigen::Index m = oriented.points.rows() - out.outliers;
+    const std::int64_t dropped = std::count(keep.begin(), keep.end(), 0);
+    for (std::size_t i = 0; i < keep.size(); ++i) out.outliers += !keep[i] && (!owned || (*owned)[i]);
+    if (dropped > 0) {
+      const Eigen::Index m = oriented.points.rows() - dropped;
       kept_points.points.resize(m, 3);
       kept_points.normals.resize(m, 3);
       Eigen::Index next = 0;
@@ -302,10 +353,12 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
   validate(options);
   Reconstruction r;
   Stopwatch clock(r);
+  const Eigen::Vector3d lo = input.points.colwise().minCoeff().transpose(), hi = input.points.colwise().maxCoeff().transpose();
   if (options.method != SurfaceMethod::mls) {
     Prepared p;
     p.cloud = input;
     p.input_points = input.points.rows();
+    set_bounds(p, lo, hi);
     orient(p, options, clock);
     r.normals_estimated = p.estimated;
     r.normals_flipped = p.flipped;
@@ -315,9 +368,10 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     clock.lap(to_string(options.method));
     return r;
   }
-  const Grid3 grid = make_grid(input.points, options.resolution, options.margin_fraction);
+  const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
   Prepared p;
   p.input_points = input.points.rows();
+  set_bounds(p, lo, hi);
   if (options.bin_voxels > 0) {
     PointBins bins = make_bins(grid, options);
     bins.add(input);
@@ -330,6 +384,7 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     clock.lap("bin");
   }
   if (!p.binned) p.cloud = input;
+  p.mls_points = p.cloud.points.rows();
   orient(p, options, clock);
   mls_from_prepared(p, grid, options, progress, clock, r);
   return r;
@@ -339,6 +394,181 @@ Reconstruction reconstruct_file(const std::filesystem::path& path, const Reconst
                                 const ReconstructProgress& progress) {
   return reconstruct_file_share(path, options, nullptr, progress);
 }
+
+std::vector<std::int64_t> split_layers(const std::vector<std::int64_t>& points_per_layer, int count) {
+  if (count < 1) throw std::invalid_argument("split_layers: count = " + std::to_string(count) + "; expected >= 1");
+  std::int64_t total = 0;
+  for (const std::int64_t n : points_per_layer) {
+    if (n < 0) throw std::invalid_argument("split_layers: a layer holds " + std::to_string(n) + " points; expected >= 0");
+    total += n;
+  }
+  const std::int64_t layers = std::int64_t(points_per_layer.size());
+  std::vector<std::int64_t> cut(std::size_t(count) + 1, layers);
+  cut[0] = 0;
+  // Run q ends at the first layer where the running count reaches q/count of the total.
+  std::int64_t running = 0, layer = 0;
+  for (int q = 1; q < count; ++q) {
+    const long double target = (long double)total * q / count;
+    while (layer < layers && running + points_per_layer[std::size_t(layer)] / 2.0L < target)
+      running += points_per_layer[std::size_t(layer++)];
+    cut[std::size_t(q)] = std::max(layer, cut[std::size_t(q) - 1]);
+  }
+  return cut;
+}
+
+namespace {
+
+constexpr std::int64_t kChunk = 1 << 20;
+
+// Bounding box of every point of `stream` (pass 1).
+std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, const ReconstructProgress& progress) {
+  const std::int64_t n = stream.size();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  stream.seek(0);
+  for (std::int64_t done = 0; done < n;) {
+    const PointCloud chunk = stream.read(kChunk);
+    lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
+    done += chunk.points.rows();
+    if (progress) progress("read-bounds", done, n);
+  }
+  return {lo, hi};
+}
+
+// The rows of `chunk` with keep[i].
+PointCloud select_rows(const PointCloud& chunk, const std::vector<char>& keep) {
+  const Eigen::Index m = std::count(keep.begin(), keep.end(), 1);
+  PointCloud out;
+  out.points.resize(m, 3);
+  if (chunk.has_normals()) out.normals.resize(m, 3);
+  Eigen::Index next = 0;
+  for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) {
+    if (!keep[std::size_t(i)]) continue;
+    out.points.row(next) = chunk.points.row(i);
+    if (chunk.has_normals()) out.normals.row(next) = chunk.normals.row(i);
+    ++next;
+  }
+  return out;
+}
+
+// The slab path of reconstruct_file_share: this process keeps the points of its brick layers plus
+// the halo, and every global decision (binning, the mean count, the normal vote, the spacing) is
+// summed over the processes. Fills p (but for orientation) and share's slab fields.
+void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptions& options, BrickShare& share,
+                  const ReconstructProgress& progress, Prepared& p, Stopwatch& clock) {
+  const std::int64_t n = stream.size();
+  const BrickLayout layout = brick_layout(grid, options.brick_cells);
+  int axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (layout.bricks[a] > layout.bricks[axis]) axis = a;
+  // Cells along the axis of size `step` voxels, by the formula cell_key uses, so that points and
+  // their cells agree on every process.
+  const auto index_of = [&](double x, double step) {
+    return std::int64_t(std::floor((x - grid.origin[axis]) / (step * grid.voxel_size)));
+  };
+  // Pass 2: points per brick layer (every process reads the same file: the same cut everywhere).
+  std::vector<std::int64_t> per_layer(std::size_t(layout.bricks[axis]), 0);
+  stream.seek(0);
+  for (std::int64_t done = 0; done < n;) {
+    const PointCloud chunk = stream.read(kChunk);
+    for (Eigen::Index i = 0; i < chunk.points.rows(); ++i)
+      ++per_layer[std::size_t(std::clamp<std::int64_t>(index_of(chunk.points(i, axis), layout.cells), 0,
+                                                       layout.bricks[axis] - 1))];
+    done += chunk.points.rows();
+    if (progress) progress("read-layers", done, n);
+  }
+  const std::vector<std::int64_t> cut = split_layers(per_layer, share.count);
+  share.slab = true;
+  share.axis = axis;
+  share.first_layer = cut[std::size_t(share.index)];
+  share.end_layer = cut[std::size_t(share.index) + 1];
+  clock.lap("read-layers");
+  // Owned voxels along the axis: [own_first, own_end) (open at the grid's ends); kept: those
+  // within the halo, rounded out to whole binning cells so every kept cell is complete.
+  constexpr std::int64_t kFar = std::int64_t(1) << 40;
+  const std::int64_t own_first = share.first_layer == 0 ? -kFar : share.first_layer * layout.cells;
+  const std::int64_t own_end = share.end_layer >= layout.bricks[axis] ? kFar : share.end_layer * layout.cells;
+  const double halo = std::ceil(options.halo_voxels);
+  const bool bin = options.bin_voxels > 0;
+  const double cell = bin ? options.bin_voxels : 1.0;  // voxels
+  const std::int64_t keep_first = std::int64_t(std::floor((double(own_first) - halo) / cell));
+  const std::int64_t keep_end = std::int64_t(std::ceil((double(own_end) + halo) / cell));
+  const auto kept = [&](double x) {
+    const std::int64_t c = index_of(x, cell);
+    return c >= keep_first && c < keep_end;
+  };
+  // A cell (or raw point) belongs to the process whose owned voxels hold its lower corner.
+  const auto owned_cell = [&](std::int64_t c) {
+    const double corner = double(c) * cell;
+    return corner >= double(own_first) && corner < double(own_end);
+  };
+  const auto read_kept = [&](const char* stage, const std::function<void(const PointCloud&)>& use) {
+    stream.seek(0);
+    std::vector<char> keep;
+    for (std::int64_t done = 0; done < n;) {
+      const PointCloud chunk = stream.read(kChunk);
+      keep.assign(std::size_t(chunk.points.rows()), 0);
+      for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) keep[std::size_t(i)] = kept(chunk.points(i, axis));
+      const PointCloud mine = select_rows(chunk, keep);
+      if (mine.points.rows() > 0) use(mine);
+      done += chunk.points.rows();
+      if (progress) progress(stage, done, n);
+    }
+  };
+  p.input_points = n;
+  if (bin) {
+    PointBins bins = make_bins(grid, options);
+    share.points_kept = 0;
+    read_kept("read-bin", [&](const PointCloud& mine) {
+      share.points_kept += mine.points.rows();
+      bins.add(mine);
+    });
+    BinnedCloud b = bins.representatives();
+    p.owned.assign(b.keys.size(), 0);
+    for (std::size_t i = 0; i < b.keys.size(); ++i) p.owned[i] = owned_cell(cell_index(b.keys[i], axis));
+    // Over every process: occupied cells (what binning_pays weighs, cancelled ones included) and
+    // representatives.
+    std::vector<std::int64_t> totals{0, std::int64_t(std::count(p.owned.begin(), p.owned.end(), 1))};
+    for (const std::uint64_t key : b.dropped_keys) totals[0] += owned_cell(cell_index(key, axis));
+    totals[0] += totals[1];
+    sum_over(p, totals);
+    clock.lap("read-bin");
+    if (binning_pays(n, totals[0], options)) {
+      p.cloud = std::move(b.cloud);
+      p.mls_points = totals[1];
+      p.mean_count = double(n) / double(std::max<std::int64_t>(1, totals[1]));
+      p.binned = true;
+      return;
+    }
+  }
+  // Sparser than the grid: the raw points of the slab and halo.
+  std::vector<PointCloud> parts;
+  std::int64_t total = 0;
+  read_kept("read", [&](const PointCloud& mine) {
+    total += mine.points.rows();
+    parts.push_back(mine);
+  });
+  p.cloud.points.resize(total, 3);
+  p.cloud.normals.resize(total, 3);
+  std::int64_t next = 0;
+  for (const PointCloud& part : parts) {
+    p.cloud.points.middleRows(next, part.points.rows()) = part.points;
+    p.cloud.normals.middleRows(next, part.points.rows()) = part.normals;
+    next += part.points.rows();
+  }
+  share.points_kept = total;
+  p.owned.assign(std::size_t(total), 0);
+  for (Eigen::Index i = 0; i < total; ++i) p.owned[std::size_t(i)] = owned_cell(index_of(p.cloud.points(i, axis), 1.0));
+  std::vector<std::int64_t> owned_total{std::int64_t(std::count(p.owned.begin(), p.owned.end(), 1))};
+  sum_over(p, owned_total);
+  p.mls_points = owned_total[0];
+  p.mean_count = 1.0;
+  p.binned = false;
+  clock.lap("read");
+}
+
+}  // namespace
 
 Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
                                       BrickShare* share, const ReconstructProgress& progress) {
@@ -357,46 +587,50 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   PointStream stream(path);
   const std::int64_t n = stream.size();
   if (n < 3) throw std::invalid_argument("reconstruct: " + path.string() + " has " + std::to_string(n) + " points; expected >= 3");
-  constexpr std::int64_t kChunk = 1 << 20;
-  // Pass 1: the bounding box.
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (std::int64_t done = 0; done < n;) {
-    const PointCloud chunk = stream.read(kChunk);
-    lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
-    hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
-    done += chunk.points.rows();
-    if (progress) progress("read-bounds", done, n);
-  }
+  const auto [lo, hi] = stream_bounds(stream, progress);  // pass 1
   clock.lap("read-bounds");
   const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
   Prepared p;
   p.input_points = n;
-  if (options.bin_voxels > 0) {
-    // Pass 2: binning.
-    PointBins bins = make_bins(grid, options);
-    stream.seek(0);
-    for (std::int64_t done = 0; done < n;) {
-      const PointCloud chunk = stream.read(kChunk);
-      bins.add(chunk);
-      done += chunk.points.rows();
-      if (progress) progress("read-bin", done, n);
-    }
-    if (binning_pays(n, bins.cells(), options)) {
-      BinnedCloud b = bins.representatives();
-      p.cloud = std::move(b.cloud);
-      p.mean_count = double(n) / double(std::max<Eigen::Index>(1, p.cloud.points.rows()));
-      p.binned = true;
-    }
-    clock.lap("read-bin");
+  set_bounds(p, lo, hi);
+  if (share && share->count > 1) {
+    if (!share->sum_over_processes)
+      throw std::invalid_argument("reconstruct_file_share: " + std::to_string(share->count) +
+                                  " processes need share.sum_over_processes");
+    p.share = share;
   }
-  if (!p.binned) {
-    // Sparser than the grid: MLS uses every point, read whole.
-    stream.seek(0);
-    p.cloud = stream.read(n);
-    clock.lap("read");
+  if (p.share && stream.has_normals() && options.mesher == Mesher::marching_cubes) {
+    prepare_slab(stream, grid, options, *share, progress, p, clock);
+  } else {
+    if (options.bin_voxels > 0) {
+      // Pass 2: binning.
+      PointBins bins = make_bins(grid, options);
+      stream.seek(0);
+      for (std::int64_t done = 0; done < n;) {
+        const PointCloud chunk = stream.read(kChunk);
+        bins.add(chunk);
+        done += chunk.points.rows();
+        if (progress) progress("read-bin", done, n);
+      }
+      if (binning_pays(n, bins.cells(), options)) {
+        BinnedCloud b = bins.representatives();
+        p.cloud = std::move(b.cloud);
+        p.mean_count = double(n) / double(std::max<Eigen::Index>(1, p.cloud.points.rows()));
+        p.binned = true;
+      }
+      clock.lap("read-bin");
+    }
+    if (!p.binned) {
+      // Sparser than the grid: MLS uses every point, read whole.
+      stream.seek(0);
+      p.cloud = stream.read(n);
+      clock.lap("read");
+    }
+    p.mls_points = p.cloud.points.rows();
+    p.share = nullptr;  // every process holds every point: nothing to sum
+    if (share) share->points_kept = n;
   }
-  if (p.cloud.points.rows() < 3)
+  if (p.mls_points < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
   orient(p, options, clock);
   mls_from_prepared(p, grid, options, progress, clock, r, share);

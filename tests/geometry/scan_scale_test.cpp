@@ -5,7 +5,10 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <condition_variable>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include <boost/test/unit_test.hpp>
 
@@ -127,7 +130,7 @@ BOOST_AUTO_TEST_CASE(streamed_ply_equals_the_whole_file_reader) {
 BOOST_AUTO_TEST_CASE(streamed_ply_refuses_bad_files_before_reading) {
   const fs::path dir = test::temp_dir("stream_bad");
   const PointCloud cloud = test::sample_sphere(200, 1.0, Eigen::Vector3d::Zero(), 71);
-  write_ply_points(dir / "good.ply", cloud);
+  write_ply_points(dir / "good.ply", cloud, {true, false});  // double: 48 bytes a vertex
   std::ifstream in(dir / "good.ply", std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::ofstream(dir / "truncated.ply", std::ios::binary) << bytes.substr(0, bytes.size() - 100);
@@ -320,6 +323,121 @@ BOOST_AUTO_TEST_CASE(noisy_scan_with_outliers) {
   BOOST_TEST(worst < 4 * r.grid.voxel_size);
 }
 
+namespace {
+
+// MPI_Allreduce(MPI_SUM) between threads: each of `count` callers deposits its values, the last
+// one adds them up, every caller leaves with the sum.
+class ThreadSum {
+ public:
+  explicit ThreadSum(int count) : count_(count) {}
+  void operator()(std::vector<std::int64_t>& values) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const long generation = generation_;
+    if (arrived_ == 0) sum_.assign(values.size(), 0);
+    for (std::size_t i = 0; i < values.size(); ++i) sum_[i] += values[i];
+    if (++arrived_ == count_) {
+      arrived_ = 0;
+      result_ = sum_;
+      ++generation_;
+      done_.notify_all();
+    } else {
+      done_.wait(lock, [&] { return generation_ != generation; });
+    }
+    values = result_;
+  }
+
+ private:
+  int count_, arrived_ = 0;
+  long generation_ = 0;
+  std::vector<std::int64_t> sum_, result_;
+  std::mutex mutex_;
+  std::condition_variable done_;
+};
+
+// reconstruct_file_share on `count` threads standing for processes, their parts welded in brick
+// order, against reconstruct_file of the same file.
+void check_slabs_equal_one_process(const fs::path& file, const ReconstructOptions& o, int count, bool binned) {
+  const Reconstruction one = reconstruct_file(file, o);
+  BOOST_TEST(one.binned == binned);
+  ThreadSum sum(count);
+  std::vector<BrickShare> shares(static_cast<std::size_t>(count));
+  std::vector<Reconstruction> results(static_cast<std::size_t>(count));
+  std::vector<std::string> errors(static_cast<std::size_t>(count));
+  std::vector<std::thread> threads;
+  for (int q = 0; q < count; ++q) {
+    shares[std::size_t(q)].index = q;
+    shares[std::size_t(q)].count = count;
+    shares[std::size_t(q)].sum_over_processes = [&sum](std::vector<std::int64_t>& v) { sum(v); };
+    threads.emplace_back([&, q] {
+      try {
+        results[std::size_t(q)] = reconstruct_file_share(file, o, &shares[std::size_t(q)]);
+      } catch (const std::exception& e) {
+        errors[std::size_t(q)] = e.what();
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  std::vector<std::pair<std::int64_t, GridMesh>> parts;
+  std::int64_t kept = 0;
+  for (int q = 0; q < count; ++q) {
+    BOOST_TEST_REQUIRE(errors[std::size_t(q)].empty(), errors[std::size_t(q)]);
+    const BrickShare& s = shares[std::size_t(q)];
+    BOOST_TEST(s.slab);
+    kept += s.points_kept;
+    // Every process counts the whole input: the sums, not its own part.
+    BOOST_TEST(results[std::size_t(q)].mls_points == one.mls_points);
+    BOOST_TEST(results[std::size_t(q)].outliers == one.outliers);
+    BOOST_TEST(results[std::size_t(q)].normals_flipped == one.normals_flipped);
+    for (std::size_t k = 0; k < s.parts.size(); ++k) parts.emplace_back(s.part_bricks[k], s.parts[k]);
+  }
+  BOOST_TEST(shares.front().first_layer == 0);
+  for (int q = 1; q < count; ++q) BOOST_TEST(shares[std::size_t(q)].first_layer == shares[std::size_t(q) - 1].end_layer);
+  // Each process held its slab and the halo, not the whole input.
+  for (const BrickShare& s : shares) BOOST_TEST(s.points_kept < one.input_points, s.points_kept << " points kept");
+  BOOST_TEST(kept >= one.input_points);
+  std::sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<GridMesh> ordered;
+  for (auto& [brick, part] : parts) ordered.push_back(std::move(part));
+  const TriangleMesh welded = weld(ordered);
+  BOOST_TEST(welded.faces.rows() == one.mesh.faces.rows());
+  BOOST_TEST((welded.faces == one.mesh.faces));
+  BOOST_TEST((welded.vertices == one.mesh.vertices));
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(slabs_over_processes_equal_one_process_dense_and_sparse) {
+  const fs::path dir = test::temp_dir("slabs");
+  // Dense (binned at resolution 64) and flipped inwards, so the normal vote is summed too.
+  PointCloud sphere = test::sample_sphere(80000, 1.0, Eigen::Vector3d(0.1, 0, 0), 90);
+  sphere.normals = -sphere.normals;
+  write_ply_points(dir / "sphere.ply", sphere, {true, false});
+  ReconstructOptions o;
+  o.resolution = 64;
+  o.brick_cells = 12;
+  check_slabs_equal_one_process(dir / "sphere.ply", o, 3, /*binned=*/true);
+  // The course bunny: sparser than the grid at resolution 160 (raw points), open.
+  write_ply_points(dir / "bunny.ply", bunny(), {true, false});
+  o.resolution = 160;
+  o.brick_cells = 24;
+  check_slabs_equal_one_process(dir / "bunny.ply", o, 2, /*binned=*/false);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(split_layers_balances_point_counts) {
+  BOOST_TEST((split_layers({5, 5, 5, 5}, 2) == std::vector<std::int64_t>{0, 2, 4}));
+  BOOST_TEST((split_layers({10, 0, 0, 10}, 2) == std::vector<std::int64_t>{0, 1, 4}));
+  BOOST_TEST((split_layers({1, 1, 1, 1, 1, 1}, 3) == std::vector<std::int64_t>{0, 2, 4, 6}));
+  // More processes than occupied layers: empty runs, boundaries never decrease.
+  const std::vector<std::int64_t> cut = split_layers({0, 7, 0}, 4);
+  BOOST_TEST(cut.front() == 0);
+  BOOST_TEST(cut.back() == 3);
+  BOOST_TEST(std::is_sorted(cut.begin(), cut.end()));
+  BOOST_TEST((split_layers({3, 4}, 1) == std::vector<std::int64_t>{0, 2}));
+  BOOST_CHECK_THROW(split_layers({1}, 0), std::invalid_argument);
+  BOOST_CHECK_THROW(split_layers({1, -1}, 2), std::invalid_argument);
+}
+
 BOOST_AUTO_TEST_CASE(bad_brick_and_bin_options) {
   const PointCloud cloud = test::sample_sphere(500, 1.0, Eigen::Vector3d::Zero(), 79);
   ReconstructOptions o;
@@ -330,6 +448,9 @@ BOOST_AUTO_TEST_CASE(bad_brick_and_bin_options) {
   BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
   o = ReconstructOptions{};
   o.bin_min_points = 0.5;
+  BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
+  o = ReconstructOptions{};
+  o.halo_voxels = -1;
   BOOST_CHECK_THROW(reconstruct(cloud, o), std::invalid_argument);
 }
 

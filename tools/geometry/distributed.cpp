@@ -1,6 +1,7 @@
-// The bricks of one reconstruction shared over MPI ranks: every rank streams the input and builds
-// the constraints, meshes its share of the bricks (b % ranks == rank), and rank 0 gathers the
-// edge-keyed parts and welds them in brick order, so the mesh equals one process's bit for bit.
+// The bricks of one reconstruction shared over MPI ranks: every rank streams the input, keeps the
+// points of its slab of brick layers plus a halo (geometry::reconstruct_file_share; global sums
+// by MPI_Allreduce), meshes its slab's bricks, and rank 0 gathers the edge-keyed parts and welds
+// them in brick order, so the mesh equals one process's bit for bit.
 #include "distributed.h"
 
 #include <sys/resource.h>
@@ -110,24 +111,31 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   const auto start = std::chrono::steady_clock::now();
   if (world.size == 1) {
     geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress);
-    reports = {{r.bricks, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), peak_rss()}};
+    reports = {{r.bricks, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), peak_rss(),
+                r.input_points, 0, 0}};
     return r;
   }
 #ifdef VC3D_WITH_MPI
   geometry::BrickShare share;
   share.index = world.rank;
   share.count = world.size;
+  share.sum_over_processes = [](std::vector<std::int64_t>& values) {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  };
   geometry::Reconstruction r =
       geometry::reconstruct_file_share(input, options, &share, world.rank == 0 ? progress : geometry::ReconstructProgress{});
   // Per rank: bricks, seconds, peak memory, and its share of the narrow band's counts (summed on
   // rank 0, so metrics.json reports the whole band, not rank 0's part of it).
-  constexpr int kFields = 6;
+  constexpr int kFields = 9;
   const double mine[kFields] = {double(r.bricks),
                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
                                 double(peak_rss()),
                                 double(r.mls_stats.active_blocks),
                                 double(r.mls_stats.evaluated_vertices),
-                                double(r.mls_stats.outside_vertices)};
+                                double(r.mls_stats.outside_vertices),
+                                double(share.points_kept),
+                                double(share.first_layer),
+                                double(share.end_layer)};
   std::vector<double> all(kFields * std::size_t(world.size));
   MPI_Gather(mine, kFields, MPI_DOUBLE, all.data(), kFields, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   const std::vector<char> bytes = pack(share);
@@ -167,7 +175,8 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   reports.clear();
   for (int q = 0; q < world.size; ++q) {
     const double* f = &all[std::size_t(kFields * q)];
-    reports.push_back({std::int64_t(f[0]), f[1], std::int64_t(f[2])});
+    reports.push_back({std::int64_t(f[0]), f[1], std::int64_t(f[2]), std::int64_t(f[6]), std::int64_t(f[7]),
+                       std::int64_t(f[8])});
     r.bricks += reports.back().bricks;
     r.mls_stats.active_blocks += std::int64_t(f[3]);
     r.mls_stats.evaluated_vertices += std::int64_t(f[4]);

@@ -70,7 +70,11 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
   out.metrics["ranks"] = world.size;
   nlohmann::json per_rank = nlohmann::json::array();
   for (const RankReport& q : reports)
-    per_rank.push_back({{"bricks", q.bricks}, {"seconds", q.seconds}, {"peak_rss_bytes", q.peak_rss}});
+    per_rank.push_back({{"bricks", q.bricks},
+                        {"seconds", q.seconds},
+                        {"peak_rss_bytes", q.peak_rss},
+                        {"points_kept", q.points_kept},
+                        {"brick_layers", {q.first_layer, q.end_layer}}});
   out.metrics["per_rank"] = per_rank;
   write_json(out_dir / "metrics.json", out.metrics);
   return out;
@@ -199,6 +203,7 @@ void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   o.brick_cells = config.get<int>("brick_cells", o.brick_cells);
   o.bin_voxels = config.get<double>("bin_voxels", o.bin_voxels);
   o.bin_min_points = config.get<double>("bin_min_points", o.bin_min_points);
+  o.halo_voxels = config.get<double>("halo_voxels", o.halo_voxels);
   o.outlier_neighbours = config.get<int>("outlier_neighbours", o.outlier_neighbours);
   o.flip_inward_normals = config.get<bool>("flip_inward_normals", o.flip_inward_normals);
   o.marching_cubes.mesh_tiles = config.get<bool>("marching_cubes.mesh_tiles", o.marching_cubes.mesh_tiles);

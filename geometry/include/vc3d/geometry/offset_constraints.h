@@ -3,6 +3,9 @@
 // Hoppe et al. 1992, Shen, O'Brien and Shewchuk 2004, "Interpolating and approximating implicit
 // surfaces from polygon soup").
 
+#include <utility>
+#include <vector>
+
 #include "vc3d/geometry/types.h"
 
 namespace vc3d::geometry {
@@ -36,7 +39,18 @@ OffsetConstraints make_offset_constraints(const PointCloud& cloud,
 /// Axis-aligned bounding-box diagonal length of `points` (0 for fewer than 2 distinct points).
 double bounding_box_diagonal(const Points& points);
 
-/// Mean distance from each point to its nearest other point (kd-tree); 0 for N < 2.
+/// Mean distance from each point to its nearest other point (kd-tree; duplicates skipped: the
+/// first neighbour at a positive distance among the 8 nearest); 0 for N < 2. The sum is exact
+/// (nearest_spacing_sum with unit = diagonal x 2^-30), so the mean is the same for any order.
 double mean_point_spacing(const Points& points);
+
+/// Nearest-neighbour distances (as mean_point_spacing finds them) of the points i with owned[i]
+/// (every point when `owned` is empty), each rounded to a multiple of `unit` and summed as
+/// integers: exact, so sums over any split of the points add up to the whole's (processes that
+/// each hold a slab of a cloud plus its halo add their owned points' sums). Returns the sum in
+/// units and how many owned points have a neighbour at a positive distance.
+/// Throws std::invalid_argument for a unit that is not positive, or owned of the wrong size.
+std::pair<std::int64_t, std::int64_t> nearest_spacing_sum(const Points& points, double unit,
+                                                          const std::vector<char>& owned = {});
 
 }  // namespace vc3d::geometry

@@ -18,7 +18,14 @@ struct BinnedCloud {
   std::vector<std::int32_t> counts; ///< input points per representative (>= 1)
   std::int64_t input_points = 0;    ///< points added in all
   std::int64_t dropped_normals = 0; ///< cells whose normals cancelled (mean normal ~ 0): dropped
+  std::vector<std::uint64_t> keys;  ///< cell_key of each representative (ascending)
+  std::vector<std::uint64_t> dropped_keys;  ///< cell_key of each dropped cell
 };
+
+/// Cell index along `axis` (0 x, 1 y, 2 z) of a cell_key.
+inline std::int64_t cell_index(std::uint64_t key, int axis) {
+  return std::int64_t((key >> (21 * axis)) & ((std::uint64_t(1) << 21) - 1));
+}
 
 /// Accumulates points per cell of the lattice {origin + cell_size (a, b, c)}, in the order they
 /// are added, so the representatives depend only on the points and their order, not on how

@@ -55,6 +55,9 @@ struct ReconstructOptions {
                                               // isolated point cannot support a fit); 0: keep all
   bool flip_inward_normals = true;            // flip every normal when they point inwards overall
                                               // (sum of (p - c) . n < 0, c the bbox centre)
+  double halo_voxels = 24;                    // MLS over several processes: each keeps the points
+                                              // within this many voxels of its slab (must cover
+                                              // twice the support plus the band: checked)
   ReferenceOptions reference;                 // reference methods
   NormalEstimationOptions normals;            // used only when the input has no normals
 };
@@ -103,21 +106,45 @@ void validate(const ReconstructOptions& options);
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
                                 const ReconstructProgress& progress = {});
 
-/// A share of the bricks for one of several processes: bricks b with b % count == index.
+/// One process's share of an MLS reconstruction split over `count` processes.
+/// With oriented input (the file has normals), the grid is cut into slabs of whole brick layers
+/// along its longest axis, balanced by point count (every process streams the file to count
+/// points per layer, so every process computes the same cut); each process keeps only the points
+/// of its slab plus a halo of options.halo_voxels (rounded out to whole binning cells), and
+/// meshes the bricks of its slab. Global quantities (occupied cells, representatives, mean
+/// spacing, the inward-normal vote, outliers) are summed over the processes with
+/// `sum_over_processes`, in fixed point, so every process decides as one process would and the
+/// welded mesh equals reconstruct_file's. Without normals (they are estimated, which needs the
+/// whole cloud) every process reads the whole input and takes bricks b % count == index.
 /// reconstruct_file_share fills `parts` (unwelded, one per brick with triangles) and
 /// `part_bricks`; welding every share's parts in brick order gives reconstruct_file's mesh.
 struct BrickShare {
   int index = 0;
   int count = 1;
+  /// Replaces each entry by its sum over the processes (an MPI_Allreduce with MPI_SUM); needed
+  /// when count > 1. Every process calls it the same number of times, in the same order.
+  std::function<void(std::vector<std::int64_t>&)> sum_over_processes;
+  // Filled by reconstruct_file_share:
   std::vector<GridMesh> parts;
   std::vector<std::int64_t> part_bricks;
+  bool slab = false;             ///< the grid was cut into slabs (else bricks b % count)
+  int axis = -1;                 ///< slab axis (0 x, 1 y, 2 z)
+  std::int64_t first_layer = 0;  ///< this process's brick layers along `axis`: [first, end)
+  std::int64_t end_layer = 0;
+  std::int64_t points_kept = 0;  ///< input points this process kept (its slab and halo)
 };
 
-/// reconstruct_file for one share of the bricks (share may be null: the whole grid, welded).
-/// Every process reads the input and builds the constraints; MLS and meshing, the bulk of the
-/// work, are split. The returned Reconstruction has no mesh when `share` is given.
+/// reconstruct_file for one share of the work (share may be null: the whole grid, welded).
+/// The returned Reconstruction has no mesh when `share` is given; its counts (input points,
+/// MLS points, outliers) are the whole input's.
 Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
                                       BrickShare* share, const ReconstructProgress& progress = {});
+
+/// Cuts layers holding `points_per_layer` points into `count` runs of consecutive layers with
+/// about equal point counts: count + 1 boundaries, from 0 to the number of layers, non-decreasing
+/// (a run may be empty when count exceeds the occupied layers). Throws std::invalid_argument for
+/// count < 1 or a negative count.
+std::vector<std::int64_t> split_layers(const std::vector<std::int64_t>& points_per_layer, int count);
 
 // Building blocks of reconstruct, for drivers that split the work.
 
@@ -155,8 +182,10 @@ struct BrickMeshes {
   std::int64_t bricks = 0;    ///< bricks that held part of the narrow band
   std::int64_t outliers = 0;  ///< points dropped by options.outlier_neighbours
 };
+/// `owned` (optional, one flag per point): count only these points' outliers (a process's own
+/// points, not its halo's).
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
-                            const ReconstructProgress& progress = {});
+                            const ReconstructProgress& progress = {}, const std::vector<char>* owned = nullptr);
 
 }  // namespace vc3d::geometry
