@@ -59,11 +59,14 @@ set_target_properties(vc3d_python PROPERTIES
   OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/vc3d)
 
-# The pure-Python part of the package, copied beside the extension at build time.
-add_custom_command(TARGET vc3d_python POST_BUILD
+# The pure-Python part of the package, copied beside the extension whenever it changes.
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/vc3d/__init__.py
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/vc3d/__init__.py
           ${CMAKE_CURRENT_BINARY_DIR}/vc3d/__init__.py
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vc3d/__init__.py
   VERBATIM)
+add_custom_target(vc3d_python_package ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/vc3d/__init__.py)
+add_dependencies(vc3d_python vc3d_python_package)
 
 # Installed next to the libraries: RPATH from <prefix>/<python dir>/vc3d to <prefix>/<libdir>.
 file(RELATIVE_PATH vc3d_python_rpath /${VC3D_PYTHON_INSTALL_DIR}/vc3d /${CMAKE_INSTALL_LIBDIR})

@@ -9,8 +9,8 @@ Tensor ops take and return torch tensors; their gradients are vc3d's own C++ bac
 - learning:  chamfer_distance, hausdorff_distance, directed_hausdorff_distance, f_score
 - rendering: compute_weights, aggregate, deltas_from_lengths, transmittance, grid_encode,
              grid_encoding_rows
-- geometry (NumPy arrays in and out): reconstruct, estimate_normals, read_ply, read_ply_mesh,
-  write_ply
+- geometry (NumPy arrays in and out): reconstruct, estimate_normals, read_points, read_mesh
+  (.ply .pcd .xyz .pwn .off .obj by extension), read_ply, read_ply_mesh, write_ply
 
 Bad arguments raise ValueError with the library's message; IO and numerical failures raise
 RuntimeError.
@@ -32,8 +32,10 @@ from ._core import (  # noqa: F401
     grid_encode,
     grid_encoding_rows,
     hausdorff_distance,
+    read_mesh,
     read_ply,
     read_ply_mesh,
+    read_points,
     reconstruct,
     transmittance,
     write_ply,
@@ -68,8 +70,10 @@ __all__ = [
     "grid_encode",
     "grid_encoding_rows",
     "hausdorff_distance",
+    "read_mesh",
     "read_ply",
     "read_ply_mesh",
+    "read_points",
     "reconstruct",
     "transmittance",
     "write_ply",

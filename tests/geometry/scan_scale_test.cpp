@@ -162,7 +162,7 @@ BOOST_AUTO_TEST_CASE(streamed_ply_refuses_bad_files_before_reading) {
 BOOST_AUTO_TEST_CASE(fuzz_regression_list_property_in_vertex_element) {
   // Found by tests/fuzz (fuzz_ply): a misspelt element line leaves a list property on the vertex
   // element, on which PCL's reader aborted the process. Now one error, before PCL sees the file.
-  const fs::path file = fs::path(__FILE__).parent_path().parent_path() / "fuzz/regressions/ply_pcl_list_assert.ply";
+  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/ply_pcl_list_assert.ply";
   BOOST_REQUIRE(fs::exists(file));
   BOOST_CHECK_THROW(read_ply_points(file), std::runtime_error);
   BOOST_CHECK_THROW(read_ply_mesh(file), std::runtime_error);
