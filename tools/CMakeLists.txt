@@ -29,7 +29,5 @@ endfunction()
 
 # One folder of tools per subsystem.
 foreach(subsystem rendering nerf learning geometry report)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${subsystem}/CMakeLists.txt)
-    add_subdirectory(${subsystem})
-  endif()
+  add_subdirectory(${subsystem})
 endforeach()
