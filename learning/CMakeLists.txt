@@ -11,5 +11,5 @@ vc3d_add_library(learning
     src/image_to_points.cpp
     src/points_training.cpp
   PUBLIC torch
-  PRIVATE vc3d::common vc3d::geometry OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+  PRIVATE vc3d::common vc3d::geometry vc3d::rendering OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 vc3d_precompile_torch(vc3d_learning)

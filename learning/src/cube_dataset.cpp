@@ -21,6 +21,8 @@
 #include "vc3d/common/deferred_sync.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/geometry/ply_io.h"
+#include "vc3d/rendering/image_io.h"
+#include "check.h"
 
 namespace vc3d::learning {
 namespace {
@@ -78,9 +80,7 @@ Vec3 surface_point(double h, std::mt19937_64& rng) {
 }
 
 void check(bool ok, const std::string& field, double value, const std::string& expected) {
-  if (!ok)
-    throw std::invalid_argument("CubeDatasetOptions." + field + " is " + std::to_string(value) +
-                                "; expected " + expected);
+  detail::require(ok, "CubeDatasetOptions." + field, value, expected);
 }
 
 }  // namespace
@@ -268,15 +268,11 @@ void write_cube_dataset(const std::filesystem::path& dir, const CubeDatasetOptio
       scenes[c] = make_cube_scene(c, o);
       for (int v = 0; v < o.views_per_cube; ++v) {
         const torch::Tensor img = render_cube(scenes[c], v, o);
-        cv::Mat rgb(o.image_size, o.image_size, CV_8UC3, img.data_ptr<std::uint8_t>()), bgr;
-        cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-        for (const char* variant : {"clean", "noisy"}) {
-          const auto folder = dir / variant / std::to_string(c);
-          write_atomically(folder / (std::to_string(v) + ".png"), [&](const std::filesystem::path& tmp) {
-            if (!cv::imwrite(tmp.string(), bgr))
-              throw std::runtime_error("cannot write PNG " + tmp.string());
-          });
-          const torch::Tensor p = sample_cube_points(scenes[c], c, v, variant[0] == 'n', o);
+        const torch::Tensor rgb = img.to(torch::kFloat) / 255;  // write_png rounds back exactly
+        for (const CubeVariant variant : {CubeVariant::clean, CubeVariant::noisy}) {
+          const auto folder = dir / to_string(variant) / std::to_string(c);
+          rendering::write_png(folder / (std::to_string(v) + ".png"), rgb);
+          const torch::Tensor p = sample_cube_points(scenes[c], c, v, variant == CubeVariant::noisy, o);
           geometry::PointCloud cloud;
           cloud.points = Eigen::Map<const geometry::Points>(p.data_ptr<double>(), p.size(0), 3);
           geometry::write_ply_points(folder / (std::to_string(v) + ".ply"), cloud,
@@ -311,8 +307,11 @@ CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir) {
     throw InputError(path.string() + ": expected an object with an 'options' object");
   const nlohmann::json& opt = j["options"];
   CubeDatasetMeta meta;
-  auto number = [&](const char* key, double fallback, double lo, double hi) {
-    if (!opt.contains(key)) return fallback;
+  auto present = [&](const char* key) {
+    if (!opt.contains(key)) throw InputError(path.string() + ": options." + key + " is missing (expected vc3d-cubes output)");
+  };
+  auto number = [&](const char* key, double lo, double hi) {
+    present(key);
     const nlohmann::json& v = opt[key];
     if (!v.is_number()) throw InputError(path.string() + ": options." + key + " is not a number");
     const double x = v.get<double>();
@@ -321,8 +320,8 @@ CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir) {
                        std::to_string(lo) + ".." + std::to_string(hi));
     return x;
   };
-  auto count = [&](const char* key, int fallback, int lo, int hi) {
-    if (!opt.contains(key)) return fallback;
+  auto count = [&](const char* key, int lo, int hi) {
+    present(key);
     const nlohmann::json& v = opt[key];
     if (!v.is_number_integer()) throw InputError(path.string() + ": options." + key + " is not an integer");
     const auto x = v.get<long long>();
@@ -331,15 +330,23 @@ CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir) {
                        std::to_string(lo) + ".." + std::to_string(hi));
     return static_cast<int>(x);
   };
-  meta.focal = number("focal", meta.focal, 1e-6, 1e6);
-  meta.num_cubes = count("num_cubes", meta.num_cubes, 1, 100000);
-  meta.views_per_cube = count("views_per_cube", meta.views_per_cube, 1, 1000);
-  meta.image_size = count("image_size", meta.image_size, 8, 4096);
+  meta.focal = number("focal", 1e-6, 1e6);
+  meta.num_cubes = count("num_cubes", 1, 100000);
+  meta.views_per_cube = count("views_per_cube", 1, 1000);
+  meta.image_size = count("image_size", 8, 4096);
   return meta;
 }
 
-std::vector<int> list_cubes(const std::filesystem::path& dir, const std::string& variant) {
-  const auto root = dir / variant;
+std::string to_string(CubeVariant variant) { return variant == CubeVariant::clean ? "clean" : "noisy"; }
+
+CubeVariant parse_cube_variant(const std::string& name) {
+  if (name == "clean") return CubeVariant::clean;
+  if (name == "noisy") return CubeVariant::noisy;
+  throw std::invalid_argument("variant is '" + name + "'; expected clean or noisy");
+}
+
+std::vector<int> list_cubes(const std::filesystem::path& dir, CubeVariant variant) {
+  const auto root = dir / to_string(variant);
   if (!std::filesystem::is_directory(root))
     throw InputError("cube dataset folder " + root.string() + " does not exist");
   std::vector<int> cubes;
@@ -352,10 +359,8 @@ std::vector<int> list_cubes(const std::filesystem::path& dir, const std::string&
   return cubes;
 }
 
-CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::string& variant,
+CubeSamples load_cube_samples(const std::filesystem::path& dir, CubeVariant variant,
                               const std::vector<int>& cubes, int image_size) {
-  if (variant != "clean" && variant != "noisy")
-    throw std::invalid_argument("variant is '" + variant + "'; expected clean or noisy");
   if (image_size < 8 || image_size > 4096)
     throw std::invalid_argument("image_size is " + std::to_string(image_size) + "; expected 8..4096");
   struct Item {
@@ -364,7 +369,7 @@ CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::strin
   };
   std::vector<Item> items;
   for (int c : cubes) {
-    const auto folder = dir / variant / std::to_string(c);
+    const auto folder = dir / to_string(variant) / std::to_string(c);
     if (!std::filesystem::is_directory(folder))
       throw InputError("cube folder " + folder.string() + " does not exist");
     for (int v = 0;; ++v) {
@@ -373,7 +378,7 @@ CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::strin
       items.push_back({c, v, png, folder / (std::to_string(v) + ".ply")});
     }
   }
-  if (items.empty()) throw InputError("no views found under " + (dir / variant).string());
+  if (items.empty()) throw InputError("no views found under " + (dir / to_string(variant)).string());
   const auto K = static_cast<std::int64_t>(items.size());
   std::vector<torch::Tensor> clouds(items.size());
   CubeSamples out;

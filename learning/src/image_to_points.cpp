@@ -10,6 +10,8 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/utils.h>
 
+#include "check.h"
+
 namespace vc3d::learning {
 
 torch::Tensor fibonacci_sphere(int n) {
@@ -26,18 +28,23 @@ torch::Tensor fibonacci_sphere(int n) {
   return p;
 }
 
+std::string to_string(PointDecoder decoder) { return decoder == PointDecoder::fc ? "fc" : "folding"; }
+
+PointDecoder parse_point_decoder(const std::string& name) {
+  if (name == "fc") return PointDecoder::fc;
+  if (name == "folding") return PointDecoder::folding;
+  throw std::invalid_argument("model.decoder is '" + name + "'; expected fc or folding");
+}
+
 ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o) {
-  if (o.image_size < 16 || o.image_size % 16 != 0 || o.image_size > 1024)
-    throw std::invalid_argument("model.image_size is " + std::to_string(o.image_size) +
-                                "; expected a multiple of 16 in 16..1024");
-  if (o.channels < 1 || o.channels > 512)
-    throw std::invalid_argument("model.channels is " + std::to_string(o.channels) + "; expected 1..512");
-  if (o.feature_dim < 1 || o.feature_dim > 8192)
-    throw std::invalid_argument("model.feature_dim is " + std::to_string(o.feature_dim) + "; expected 1..8192");
-  if (o.num_points < 1 || o.num_points > 100000)
-    throw std::invalid_argument("model.num_points is " + std::to_string(o.num_points) + "; expected 1..100000");
-  if (o.decoder != "fc" && o.decoder != "folding")
-    throw std::invalid_argument("model.decoder is '" + o.decoder + "'; expected fc or folding");
+  using detail::require;
+  require(o.image_size >= 16 && o.image_size % 16 == 0 && o.image_size <= 1024, "model.image_size", o.image_size,
+          "a multiple of 16 in 16..1024");
+  require(o.channels >= 1 && o.channels <= 512, "model.channels", o.channels, "1..512");
+  require(o.feature_dim >= 1 && o.feature_dim <= 8192, "model.feature_dim", o.feature_dim, "1..8192");
+  require(o.num_points >= 1 && o.num_points <= 100000, "model.num_points", o.num_points, "1..100000");
+  require(o.decoder == PointDecoder::fc || o.decoder == PointDecoder::folding, "model.decoder",
+          static_cast<int>(o.decoder), "PointDecoder::fc or PointDecoder::folding");
   namespace nn = torch::nn;
   encoder_ = nn::Sequential();
   int in = 3, out = o.channels;
@@ -57,7 +64,7 @@ ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o
   encoder_->push_back(nn::Linear(in * side * side, o.feature_dim));
   encoder_->push_back(nn::ReLU());
   register_module("encoder", encoder_);
-  if (o.decoder == "fc") {
+  if (o.decoder == PointDecoder::fc) {
     fc_decoder_ = nn::Sequential(nn::Linear(o.feature_dim, 512), nn::ReLU(), nn::Linear(512, 512), nn::ReLU(),
                                  nn::Linear(512, 3 * o.num_points));
     register_module("fc_decoder", fc_decoder_);

@@ -4,18 +4,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <iomanip>
-#include <iostream>
 #include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <torch/optim/adam.h>
 #include <torch/serialize.h>
@@ -23,14 +19,13 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include "check.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
-#include "vc3d/geometry/ply_io.h"
 #include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/f_score.h"
 #include "vc3d/learning/hausdorff_distance.h"
-#include "vc3d/learning/nearest_neighbors.h"
 
 namespace vc3d::learning {
 namespace {
@@ -40,35 +35,37 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-torch::Tensor loss_of(const std::string& loss, const torch::Tensor& pred, const torch::Tensor& target) {
-  if (loss == "chamfer") return chamfer_distance(pred, target);
-  if (loss == "hausdorff") return hausdorff_distance(pred, target);
-  throw std::invalid_argument("loss is '" + loss + "'; expected chamfer or hausdorff");
+torch::Tensor loss_of(PointsLoss loss, const torch::Tensor& pred, const torch::Tensor& target) {
+  return loss == PointsLoss::chamfer ? chamfer_distance(pred, target) : hausdorff_distance(pred, target);
 }
 
 void validate(const TrainOptions& o) {
-  if (o.loss != "chamfer" && o.loss != "hausdorff")
-    throw std::invalid_argument("train.loss is '" + o.loss + "'; expected chamfer or hausdorff");
-  if (o.epochs < 1 || o.epochs > 100000)
-    throw std::invalid_argument("train.epochs is " + std::to_string(o.epochs) + "; expected 1..100000");
-  if (o.batch_size < 2 || o.batch_size > 4096)
-    throw std::invalid_argument("train.batch_size is " + std::to_string(o.batch_size) + "; expected 2..4096");
-  if (!(o.learning_rate > 0 && o.learning_rate < 1))
-    throw std::invalid_argument("train.learning_rate is " + std::to_string(o.learning_rate) +
-                                "; expected 0 < lr < 1");
-  if (!(o.lr_decay > 0 && o.lr_decay <= 1))
-    throw std::invalid_argument("train.lr_decay is " + std::to_string(o.lr_decay) + "; expected 0 < d <= 1");
-  if (o.eval_every < 1)
-    throw std::invalid_argument("train.eval_every is " + std::to_string(o.eval_every) + "; expected >= 1");
-  if (!(o.fscore_threshold > 0 && std::isfinite(o.fscore_threshold)))
-    throw std::invalid_argument("train.fscore_threshold is " + std::to_string(o.fscore_threshold) +
-                                "; expected > 0");
+  using detail::require;
+  require(o.loss == PointsLoss::chamfer || o.loss == PointsLoss::hausdorff, "train.loss", static_cast<int>(o.loss),
+          "PointsLoss::chamfer or PointsLoss::hausdorff");
+  require(o.epochs >= 1 && o.epochs <= 100000, "train.epochs", o.epochs, "1..100000");
+  require(o.batch_size >= 2 && o.batch_size <= 4096, "train.batch_size", o.batch_size, "2..4096");
+  require(o.learning_rate > 0 && o.learning_rate < 1, "train.learning_rate", o.learning_rate, "0 < lr < 1");
+  require(o.lr_decay > 0 && o.lr_decay <= 1, "train.lr_decay", o.lr_decay, "0 < d <= 1");
+  require(o.eval_every >= 1, "train.eval_every", o.eval_every, ">= 1");
+  require(o.fscore_threshold > 0 && std::isfinite(o.fscore_threshold), "train.fscore_threshold",
+          o.fscore_threshold, "> 0");
 }
 
-std::string fmt(double v, int precision = 5) {
-  std::ostringstream s;
-  s << std::setprecision(precision) << v;
-  return s.str();
+void validate(const ParallelHooks& h, const TrainOptions& o) {
+  using detail::require;
+  require(h.world_size >= 1, "parallel.world_size", h.world_size, ">= 1");
+  require(h.rank >= 0 && h.rank < h.world_size, "parallel.rank", h.rank, "0..world_size - 1");
+  require(h.world_size == 1 || o.batch_size >= 2 * h.world_size, "train.batch_size", o.batch_size,
+          ">= 2 x world_size (" + std::to_string(h.world_size) + " processes; BatchNorm needs 2 views each)");
+}
+
+// splitmix64's finaliser: a well-mixed 64-bit value of x.
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
 }
 
 nlohmann::json to_json(const EvalMetrics& m) {
@@ -100,7 +97,7 @@ constexpr const char* kCheckpointFormat = "vc3d points checkpoint 1";
 // The options a resumed run must share with the one that wrote the checkpoint.
 std::string describe(const TrainOptions& o) {
   std::ostringstream s;
-  s << std::setprecision(17) << "loss=" << o.loss << " epochs=" << o.epochs << " batch_size=" << o.batch_size
+  s << std::setprecision(17) << "loss=" << to_string(o.loss) << " epochs=" << o.epochs << " batch_size=" << o.batch_size
     << " learning_rate=" << o.learning_rate << " lr_decay=" << o.lr_decay << " seed=" << o.seed
     << " eval_every=" << o.eval_every << " fscore_threshold=" << o.fscore_threshold;
   return s.str();
@@ -213,38 +210,6 @@ LoopState load_state(const std::filesystem::path& path, ImageToPoints& model, to
   return st;
 }
 
-// Draws a cloud in camera coordinates into a C x C BGR cell (z-buffered 2x2 splats).
-cv::Mat draw_cloud(const torch::Tensor& pts, double focal, int C, const cv::Vec3b& near_colour) {
-  cv::Mat img(C, C, CV_8UC3, cv::Scalar(0, 0, 0));
-  cv::Mat depth(C, C, CV_64F, cv::Scalar(INFINITY));
-  const torch::Tensor p = pts.to(torch::kDouble).contiguous();
-  auto a = p.accessor<double, 2>();
-  const double zmean = p.select(1, 2).mean().item<double>();
-  for (int64_t i = 0; i < p.size(0); ++i) {
-    const double z = a[i][2];
-    if (!(z > 1e-6)) continue;
-    const double col = (1 - focal * a[i][0] / z) * C / 2, row = (1 - focal * a[i][1] / z) * C / 2;
-    const double shade = std::clamp(0.75 - 0.5 * (z - zmean), 0.25, 1.0);
-    const cv::Vec3b c(static_cast<uchar>(near_colour[0] * shade), static_cast<uchar>(near_colour[1] * shade),
-                      static_cast<uchar>(near_colour[2] * shade));
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dx = 0; dx < 2; ++dx) {
-        const int r = static_cast<int>(std::floor(row)) + dy, cc = static_cast<int>(std::floor(col)) + dx;
-        if (r < 0 || r >= C || cc < 0 || cc >= C) continue;
-        if (z < depth.at<double>(r, cc)) {
-          depth.at<double>(r, cc) = z;
-          img.at<cv::Vec3b>(r, cc) = c;
-        }
-      }
-  }
-  return img;
-}
-
-double read_focal(const std::filesystem::path& data_dir) {
-  if (!std::filesystem::exists(data_dir / "meta.json")) return CubeDatasetMeta{}.focal;  // the generator's default
-  return read_cube_meta(data_dir).focal;
-}
-
 }  // namespace
 
 std::pair<std::vector<int>, std::vector<int>> split_cubes(const std::vector<int>& cubes, const SplitOptions& o) {
@@ -275,26 +240,41 @@ torch::Tensor predict(ImageToPoints& model, const torch::Tensor& images, int bat
   return torch::cat(parts);
 }
 
+std::string to_string(PointsLoss loss) { return loss == PointsLoss::chamfer ? "chamfer" : "hausdorff"; }
+
+PointsLoss parse_points_loss(const std::string& name) {
+  if (name == "chamfer") return PointsLoss::chamfer;
+  if (name == "hausdorff") return PointsLoss::hausdorff;
+  throw std::invalid_argument("loss is '" + name + "'; expected chamfer or hausdorff");
+}
+
+torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64_t seed, std::int64_t step, int rank,
+                             int world_size) {
+  using detail::require;
+  require(world_size >= 1 && rank >= 0 && rank < world_size, "parallel.rank", rank,
+          "0..world_size - 1 with world_size >= 1");
+  const std::int64_t share = batch_size / world_size + (rank < batch_size % world_size ? 1 : 0);
+  require(share >= 1 && share <= num_views, "the batch share of rank " + std::to_string(rank), share,
+          "1.." + std::to_string(num_views) + " views (batch_size " + std::to_string(batch_size) + " over " +
+              std::to_string(world_size) + " processes)");
+  at::Generator generator = at::make_generator<at::CPUGeneratorImpl>(
+      mix(seed ^ mix(static_cast<std::uint64_t>(step) ^ mix(static_cast<std::uint64_t>(rank)))));
+  return torch::randperm(num_views, generator, torch::kLong).slice(0, 0, share);
+}
+
 EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& clean,
-                                 const std::string& loss, double fscore_threshold) {
+                                 PointsLoss loss, double fscore_threshold) {
   torch::NoGradGuard no_grad;
-  if (!(fscore_threshold > 0 && std::isfinite(fscore_threshold)))
-    throw std::invalid_argument("fscore_threshold is " + std::to_string(fscore_threshold) + "; expected > 0");
-  // One pair of exact neighbour searches gives CD, HD and F (same definitions as the ops).
-  const NearestNeighbors pc = nearest_neighbors(pred, clean), cp = nearest_neighbors(clean, pred);
-  const torch::Tensor a = pc.squared_distance.to(torch::kDouble), b = cp.squared_distance.to(torch::kDouble);
+  detail::require(fscore_threshold > 0 && std::isfinite(fscore_threshold), "fscore_threshold", fscore_threshold,
+                  "> 0");
   EvalMetrics m;
-  m.chamfer = (a.mean(-1) + b.mean(-1)).mean().item<double>();
-  m.hausdorff = torch::max(std::get<0>(a.max(-1)), std::get<0>(b.max(-1))).sqrt().mean().item<double>();
-  const double t2 = fscore_threshold * fscore_threshold;
-  const torch::Tensor prec = (a < t2).to(torch::kDouble).mean(-1), rec = (b < t2).to(torch::kDouble).mean(-1);
-  m.fscore = torch::where(prec + rec > 0, 2 * prec * rec / (prec + rec).clamp_min(1e-300), torch::zeros_like(prec))
-                 .mean()
-                 .item<double>();
+  m.chamfer = chamfer_distance(pred, clean).to(torch::kDouble).mean().item<double>();
+  m.hausdorff = hausdorff_distance(pred, clean).to(torch::kDouble).mean().item<double>();
+  m.fscore = f_score(pred, clean, fscore_threshold).fscore.mean().item<double>();
   if (target.is_same(clean))
-    m.own_loss = loss == "chamfer" ? m.chamfer : m.hausdorff;
+    m.own_loss = loss == PointsLoss::chamfer ? m.chamfer : m.hausdorff;
   else
-    m.own_loss = loss_of(loss, pred, target).mean().item<double>();
+    m.own_loss = loss_of(loss, pred, target).to(torch::kDouble).mean().item<double>();
   return m;
 }
 
@@ -308,24 +288,32 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
                                                const torch::Tensor& eval_images, const torch::Tensor& eval_target,
                                                const torch::Tensor& eval_clean, const TrainOptions& o,
                                                const std::function<void(const EpochRecord&)>& on_epoch,
-                                               const TrainCheckpoint& checkpoint) {
+                                               const TrainCheckpoint& checkpoint, const ParallelHooks& parallel) {
   validate(o);
+  validate(parallel, o);
   const int64_t K = train.images.size(0);
   if (train.points.size(0) != K || K < 2)
     throw std::invalid_argument("train: " + std::to_string(K) + " images and " +
                                 std::to_string(train.points.size(0)) + " clouds; expected equal counts >= 2");
   if (eval_images.size(0) != eval_target.size(0) || eval_images.size(0) != eval_clean.size(0))
     throw std::invalid_argument("eval: images, targets and clean clouds differ in count");
-  const bool checkpoints = !checkpoint.path.empty();
-  if (checkpoints && checkpoint.every_epochs < 1)
+  const bool checkpoints = !checkpoint.path.empty() && parallel.writes_outputs;
+  if (!checkpoint.path.empty() && checkpoint.every_epochs < 1)
     throw std::invalid_argument("checkpoint.every_epochs is " + std::to_string(checkpoint.every_epochs) +
                                 "; expected >= 1");
-  if (checkpoint.resume && !checkpoints) throw std::invalid_argument("resume needs a checkpoint path");
+  if (checkpoint.resume && checkpoint.path.empty()) throw std::invalid_argument("resume needs a checkpoint path");
   torch::manual_seed(o.seed);
   model->set_center(train.points.mean(std::vector<int64_t>{0, 1}));
   torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(o.learning_rate));
   LoopState st;
   if (checkpoint.resume) st = load_state(checkpoint.path, model, optimizer, o, K);
+  const std::vector<torch::Tensor> parameters = model->parameters();
+  if (parallel.synchronize) {
+    std::vector<torch::Tensor> tensors = parameters;
+    for (const auto& b : model->buffers()) tensors.push_back(b);
+    parallel.synchronize(tensors);
+  }
+  const std::int64_t steps_per_epoch = (K - 2) / o.batch_size + 1;  // positions i with i + 1 < K
   // A signal stops the loop after its step (only when there is somewhere to save the state).
   std::optional<vc3d::InterruptibleScope> interruptible;
   if (checkpoints) interruptible.emplace();
@@ -345,7 +333,11 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
       st.steps = 0;
     }
     for (int64_t& i = st.next; i + 1 < K;) {  // a last batch of 1 is skipped (BatchNorm)
-      const torch::Tensor idx = st.order.slice(0, i, std::min<int64_t>(K, i + o.batch_size));
+      const torch::Tensor idx =
+          parallel.world_size == 1
+              ? st.order.slice(0, i, std::min<int64_t>(K, i + o.batch_size))
+              : parallel_batch(K, o.batch_size, o.seed, (epoch - 1) * steps_per_epoch + st.steps, parallel.rank,
+                               parallel.world_size);
       const torch::Tensor images = train.images.index_select(0, idx);
       const torch::Tensor target = train.points.index_select(0, idx);
       torch::Tensor pred = model->forward(images);
@@ -353,6 +345,7 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
       const torch::Tensor loss = loss_of(o.loss, pred, target).mean();
       optimizer.zero_grad();
       loss.backward();
+      if (parallel.after_backward) parallel.after_backward(parameters);
       optimizer.step();
       st.loss_sum += loss.item<double>();
       st.frac_sum += (pred.grad().abs().sum(-1) > 0).to(torch::kDouble).mean().item<double>();
@@ -427,225 +420,83 @@ MeanShape mean_shape_baseline(const torch::Tensor& train_points, int num_points,
 }
 
 void validate(const PointsRunOptions& o) {
-  if (o.variant != "clean" && o.variant != "noisy")
-    throw std::invalid_argument("variant is '" + o.variant + "'; expected clean or noisy");
-  if (o.checkpoint_every < 1)
-    throw std::invalid_argument("checkpoint_every is " + std::to_string(o.checkpoint_every) + "; expected >= 1");
-  if (o.grid_views < 0 || o.grid_views > 64)
-    throw std::invalid_argument("grid_views is " + std::to_string(o.grid_views) + "; expected 0..64");
+  detail::require(o.variant == CubeVariant::clean || o.variant == CubeVariant::noisy, "variant",
+                  static_cast<int>(o.variant), "CubeVariant::clean or CubeVariant::noisy");
+  detail::require(o.checkpoint_every >= 1, "checkpoint_every", o.checkpoint_every, ">= 1");
   validate(o.train);
   ImageToPoints model(o.model);  // validates the architecture
-  split_cubes(list_cubes(o.data_dir, "clean"), o.split);
+  split_cubes(list_cubes(o.data_dir, CubeVariant::clean), o.split);
+  read_cube_meta(o.data_dir);
 }
 
-PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesystem::path& out) {
+PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesystem::path& checkpoint,
+                                    const std::function<void(const EpochRecord&)>& on_epoch,
+                                    const ParallelHooks& parallel) {
   const auto start = Clock::now();
   validate(o);
+  PointsRunResult result;
+  result.meta = read_cube_meta(o.data_dir);
   torch::manual_seed(o.train.seed);  // the initialisation is the seed's, whatever ran before
   ImageToPoints model(o.model);
-  const auto [train_cubes, eval_cubes] = split_cubes(list_cubes(o.data_dir, "clean"), o.split);
+  std::tie(result.train_cubes, result.eval_cubes) = split_cubes(list_cubes(o.data_dir, CubeVariant::clean), o.split);
   const int S = o.model.image_size;
-  const CubeSamples train = load_cube_samples(o.data_dir, o.variant, train_cubes, S);
-  const CubeSamples eval_clean = load_cube_samples(o.data_dir, "clean", eval_cubes, S);
-  const CubeSamples eval_target = o.variant == "clean" ? eval_clean : load_cube_samples(o.data_dir, o.variant, eval_cubes, S);
-  std::cerr << "vc3d-points: " << o.variant << "/" << o.train.loss << ": " << train.images.size(0)
-            << " training views (" << train_cubes.size() << " cubes), " << eval_clean.images.size(0)
-            << " evaluation views (" << eval_cubes.size() << " cubes)\n";
-
-  std::filesystem::create_directories(out);
-  std::ostringstream csv;
-  csv << "epoch,evaluated,train_loss,grad_fraction,eval_own_loss,eval_chamfer,eval_hausdorff,eval_fscore,seconds\n";
-  nlohmann::json hist = nlohmann::json::array();
-  const std::filesystem::path checkpoint_path = out / "checkpoint.pt";
-  bool logging = false;  // on_epoch also replays a resumed run's earlier epochs, without writing
-  auto on_epoch = [&](const EpochRecord& r) {
-    csv << r.epoch << ',' << (r.evaluated ? 1 : 0) << ',' << fmt(r.train_loss, 8) << ',' << fmt(r.grad_fraction, 6) << ',' << fmt(r.eval.own_loss, 8)
-        << ',' << fmt(r.eval.chamfer, 8) << ',' << fmt(r.eval.hausdorff, 8) << ',' << fmt(r.eval.fscore, 6) << ','
-        << fmt(r.seconds, 4) << '\n';
-    hist.push_back(record_to_json(r));
-    if (!logging) return;
-    write_text_atomically(out / "history.csv", csv.str());
-    write_text_atomically(out / "history.json", hist.dump(1));
-    std::cerr << "vc3d-points: " << o.variant << "/" << o.train.loss << " epoch " << r.epoch << "/" << o.train.epochs
-              << " train " << fmt(r.train_loss);
-    if (r.evaluated)
-      std::cerr << " eval " << fmt(r.eval.own_loss) << " CD " << fmt(r.eval.chamfer) << " HD " << fmt(r.eval.hausdorff)
-                << " F " << fmt(r.eval.fscore, 3);
-    std::cerr << " (" << fmt(r.seconds, 3) << " s)\n";
-  };
-  if (o.resume) {
-    const PointsCheckpointInfo info = read_points_checkpoint(checkpoint_path);
-    for (const auto& r : info.history) on_epoch(r);
-    std::cerr << "vc3d-points: resuming at epoch " << info.epoch << " (view " << info.next_view << " of its order)\n";
-  }
-  logging = true;
-  PointsRunResult result;
-  result.history = train_image_to_points(model, train, eval_clean.images, eval_target.points, eval_clean.points,
-                                         o.train, on_epoch, TrainCheckpoint{checkpoint_path, o.checkpoint_every, o.resume});
+  const CubeSamples train = load_cube_samples(o.data_dir, o.variant, result.train_cubes, S);
+  result.eval = load_cube_samples(o.data_dir, CubeVariant::clean, result.eval_cubes, S);
+  result.eval_target = o.variant == CubeVariant::clean
+                           ? result.eval.points
+                           : load_cube_samples(o.data_dir, o.variant, result.eval_cubes, S).points;
+  result.history = train_image_to_points(model, train, result.eval.images, result.eval_target, result.eval.points,
+                                         o.train, on_epoch, TrainCheckpoint{checkpoint, o.checkpoint_every, o.resume},
+                                         parallel);
   result.final_eval = result.history.back().eval;
-
-  // Predictions of grid_views evaluation views spread over the evaluation set.
-  const torch::Tensor pred = predict(model, eval_clean.images);
-  const int64_t K = eval_clean.images.size(0);
-  const int G = static_cast<int>(std::min<int64_t>(o.grid_views, K));
-  const double focal = read_focal(o.data_dir);
-  const int C = 128;
-  std::vector<cv::Mat> rows;
-  for (int g = 0; g < G; ++g) {
-    const int64_t k = (g * K) / std::max(G, 1);
-    const std::string name = std::to_string(eval_clean.cube[k].item<int64_t>()) + "_" +
-                             std::to_string(eval_clean.view[k].item<int64_t>());
-    for (const auto& [suffix, cloud] : {std::pair<std::string, torch::Tensor>{"pred", pred[k]},
-                                        std::pair<std::string, torch::Tensor>{"gt", eval_target.points[k]}}) {
-      geometry::PointCloud pc;
-      const torch::Tensor d = cloud.to(torch::kDouble).contiguous();
-      pc.points = Eigen::Map<const geometry::Points>(d.data_ptr<double>(), d.size(0), 3);
-      geometry::write_ply_points(out / "predictions" / (name + "_" + suffix + ".ply"), pc,
-                                 geometry::PlyWriteOptions{true, true});
-    }
-    const torch::Tensor hwc = (eval_clean.images[k].permute({1, 2, 0}) * 255).clamp(0, 255).to(torch::kUInt8).contiguous();
-    cv::Mat rgb(S, S, CV_8UC3, hwc.data_ptr<uint8_t>()), bgr, input;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    cv::resize(bgr, input, cv::Size(C, C), 0, 0, cv::INTER_NEAREST);
-    cv::Mat row;
-    cv::hconcat(std::vector<cv::Mat>{input, draw_cloud(eval_target.points[k], focal, C, cv::Vec3b(255, 200, 120)),
-                                     draw_cloud(pred[k], focal, C, cv::Vec3b(80, 170, 255))},
-                row);
-    rows.push_back(row);
-  }
-  if (!rows.empty()) {
-    cv::Mat grid;
-    cv::vconcat(rows, grid);
-    write_atomically(out / "predictions.png", [&](const std::filesystem::path& tmp) {
-      if (!cv::imwrite(tmp.string(), grid)) throw std::runtime_error("cannot write " + tmp.string());
-    });
-  }
+  result.predictions = predict(model, result.eval.images);
   result.seconds = seconds_since(start);
-  nlohmann::json metrics = {{"variant", o.variant}, {"loss", o.train.loss}, {"eval", to_json(result.final_eval)},
-                            {"seconds", result.seconds}, {"train_cubes", train_cubes}, {"eval_cubes", eval_cubes},
-                            {"fscore_threshold", o.train.fscore_threshold}};
-  write_text_atomically(out / "metrics.json", metrics.dump(1));
   return result;
 }
 
-void run_points_experiment(const PointsRunOptions& base, int baseline_steps, const std::filesystem::path& out) {
+std::string run_name(CubeVariant variant, PointsLoss loss) { return to_string(variant) + "_" + to_string(loss); }
+
+const PointsExperimentRun& find_run(const PointsExperiment& experiment, CubeVariant variant, PointsLoss loss) {
+  for (const auto& r : experiment.runs)
+    if (r.variant == variant && r.loss == loss) return r;
+  throw std::out_of_range("the experiment has no run " + run_name(variant, loss));
+}
+
+PointsExperiment run_points_experiment(
+    const PointsRunOptions& base, int baseline_steps,
+    const std::function<std::filesystem::path(const std::string& run)>& checkpoint_for,
+    const std::function<void(const std::string& run, const EpochRecord&)>& on_epoch,
+    const std::function<void(const PointsExperimentRun&)>& on_run) {
   const auto start = Clock::now();
-  if (baseline_steps < 0)
-    throw std::invalid_argument("baseline.steps is " + std::to_string(baseline_steps) + "; expected >= 0");
-  struct Run {
-    std::string variant, loss;
-    PointsRunResult result;
-  };
-  std::vector<Run> runs;
-  for (const std::string variant : {"clean", "noisy"})
-    for (const std::string loss : {"chamfer", "hausdorff"}) {
+  detail::require(baseline_steps >= 0, "baseline.steps", baseline_steps, ">= 0");
+  PointsExperiment experiment;
+  for (const CubeVariant variant : {CubeVariant::clean, CubeVariant::noisy})
+    for (const PointsLoss loss : {PointsLoss::chamfer, PointsLoss::hausdorff}) {
       PointsRunOptions o = base;
       o.variant = variant;
       o.train.loss = loss;
-      runs.push_back({variant, loss, run_points_training(o, out / (variant + "_" + loss))});
+      o.resume = false;
+      const std::string name = run_name(variant, loss);
+      std::function<void(const EpochRecord&)> progress;
+      if (on_epoch) progress = [&](const EpochRecord& r) { on_epoch(name, r); };
+      experiment.runs.push_back(
+          {variant, loss, run_points_training(o, checkpoint_for ? checkpoint_for(name) : std::filesystem::path(), progress)});
+      if (on_run) on_run(experiment.runs.back());
     }
   // Mean-shape baselines from the clean training clouds, evaluated like the models.
-  const auto [train_cubes, eval_cubes] = split_cubes(list_cubes(base.data_dir, "clean"), base.split);
-  const int S = base.model.image_size;
-  const CubeSamples train = load_cube_samples(base.data_dir, "clean", train_cubes, S);
-  const CubeSamples eval = load_cube_samples(base.data_dir, "clean", eval_cubes, S);
+  const PointsRunResult& first = experiment.runs.front().result;
+  const CubeSamples train =
+      load_cube_samples(base.data_dir, CubeVariant::clean, first.train_cubes, base.model.image_size);
   const MeanShape mean = mean_shape_baseline(train.points, base.model.num_points, baseline_steps, base.train.seed);
-  const int64_t K = eval.points.size(0);
+  const torch::Tensor& clean = first.eval.points;
   auto baseline_metrics = [&](const torch::Tensor& cloud) {
-    const torch::Tensor pred = cloud.unsqueeze(0).expand({K, cloud.size(0), 3}).contiguous();
-    EvalMetrics m = evaluate_predictions(pred, eval.points, eval.points, "chamfer", base.train.fscore_threshold);
-    return m;
+    const torch::Tensor pred = cloud.unsqueeze(0).expand({clean.size(0), cloud.size(0), 3}).contiguous();
+    return evaluate_predictions(pred, clean, clean, PointsLoss::chamfer, base.train.fscore_threshold);
   };
-  const EvalMetrics pooled = baseline_metrics(mean.pooled), fitted = baseline_metrics(mean.fitted);
-  const EvalMetrics* cd_clean = &runs[0].result.final_eval;
-
-  nlohmann::json table = nlohmann::json::array();
-  std::ostringstream md;
-  md << "# Single image to point cloud: four trainings and the mean-shape baseline\n\n"
-     << "Evaluation on " << eval_cubes.size() << " held-out cubes (" << K << " views); every metric except the "
-     << "own-loss column is against the clean ground truth. CD: squared Chamfer (chamfer_distance), HD: Hausdorff, "
-     << "F: F-score at " << base.train.fscore_threshold << " scene units.\n\n"
-     << "| model | training targets | training loss | own loss (eval) | CD | HD | F | CD / CD of clean-CD model | time (s) |\n"
-     << "|---|---|---|---|---|---|---|---|---|\n";
-  for (const Run& r : runs) {
-    const EvalMetrics& m = r.result.final_eval;
-    md << "| " << r.variant << "_" << r.loss << " | " << r.variant << " | " << r.loss << " | " << fmt(m.own_loss) << " | "
-       << fmt(m.chamfer) << " | " << fmt(m.hausdorff) << " | " << fmt(m.fscore, 3) << " | "
-       << fmt(m.chamfer / cd_clean->chamfer, 3) << " | " << fmt(r.result.seconds, 4) << " |\n";
-    table.push_back({{"model", r.variant + "_" + r.loss}, {"variant", r.variant}, {"loss", r.loss},
-                     {"eval", to_json(m)}, {"seconds", r.result.seconds}});
-  }
-  for (const auto& [name, m] : {std::pair<std::string, EvalMetrics>{"mean_shape_pooled", pooled},
-                                std::pair<std::string, EvalMetrics>{"mean_shape_fitted", fitted}}) {
-    md << "| " << name << " | clean | - | " << fmt(m.chamfer) << " (CD) | " << fmt(m.chamfer) << " | "
-       << fmt(m.hausdorff) << " | " << fmt(m.fscore, 3) << " | " << fmt(m.chamfer / cd_clean->chamfer, 3) << " | - |\n";
-    table.push_back({{"model", name}, {"variant", "clean"}, {"loss", "none"}, {"eval", to_json(m)}});
-  }
-  const double ratio_fitted = fitted.chamfer / cd_clean->chamfer, ratio_pooled = pooled.chamfer / cd_clean->chamfer;
-  md << "\nThe clean CD model's evaluation Chamfer is " << fmt(ratio_fitted, 3)
-     << "x lower than the fitted mean shape's and " << fmt(ratio_pooled, 3)
-     << "x lower than the pooled mean cloud's (target: at least 5x).\n";
-  const double total = seconds_since(start);
-  md << "\nTotal experiment time: " << fmt(total, 4) << " s on " << torch::get_num_threads() << " threads.\n";
-  write_text_atomically(out / "table.md", md.str());
-  write_text_atomically(out / "table.json",
-                        nlohmann::json{{"rows", table}, {"seconds", total}, {"threads", torch::get_num_threads()},
-                                       {"cd_ratio_fitted_mean_shape", ratio_fitted},
-                                       {"cd_ratio_pooled_mean_shape", ratio_pooled}}
-                            .dump(1));
-
-  // analysis.md: the measurements behind "why is HD less used in practice?".
-  auto mean_grad = [](const std::vector<EpochRecord>& h) {
-    double s = 0;
-    for (const auto& r : h) s += r.grad_fraction;
-    return s / h.size();
-  };
-  auto at_fraction = [](const std::vector<EpochRecord>& h, double f) {
-    const std::size_t i = std::min(h.size() - 1, static_cast<std::size_t>(std::ceil(f * h.size())) - 1);
-    return h[i];
-  };
-  std::ostringstream an;
-  an << "# Why is the Hausdorff loss less used in practice? Measurements\n\n"
-     << "All numbers come from this experiment's runs (see table.md and each run's history.csv).\n\n"
-     << "## 1. How many predicted points receive a gradient\n\n"
-     << "Mean over all training steps of the fraction of the " << base.model.num_points
-     << " predicted points whose loss gradient is non-zero:\n\n| model | fraction of points with a gradient |\n|---|---|\n";
-  for (const Run& r : runs)
-    an << "| " << r.variant << "_" << r.loss << " | " << fmt(mean_grad(r.result.history), 4) << " |\n";
-  an << "\nThe Hausdorff loss is a max over one pair: per cloud and step, at most one predicted point (the farthest "
-        "one, or the nearest to the farthest ground-truth point) is moved, i.e. at most 1/"
-     << base.model.num_points << " of the points; Chamfer moves every predicted point each step.\n\n"
-     << "## 2. Convergence (evaluation Chamfer against clean ground truth)\n\n"
-     << "| model | after 25% of epochs | after 50% | after 100% |\n|---|---|---|---|\n";
-  for (const Run& r : runs)
-    an << "| " << r.variant << "_" << r.loss << " | " << fmt(at_fraction(r.result.history, 0.25).eval.chamfer) << " | "
-       << fmt(at_fraction(r.result.history, 0.5).eval.chamfer) << " | " << fmt(r.result.history.back().eval.chamfer)
-       << " |\n";
-  an << "\n## 3. Sensitivity to the noisy set's outliers\n\n"
-     << "Evaluation metrics against the clean ground truth when trained on noisy instead of clean targets "
-        "(ratio noisy / clean; 1 means no degradation):\n\n| loss | CD ratio | HD ratio | F clean -> noisy |\n|---|---|---|---|\n";
-  for (int l = 0; l < 2; ++l) {
-    const EvalMetrics& c = runs[l].result.final_eval;
-    const EvalMetrics& n = runs[2 + l].result.final_eval;
-    an << "| " << runs[l].loss << " | " << fmt(n.chamfer / c.chamfer, 3) << " | " << fmt(n.hausdorff / c.hausdorff, 3)
-       << " | " << fmt(c.fscore, 3) << " -> " << fmt(n.fscore, 3) << " |\n";
-  }
-  const EvalMetrics& hd_clean = runs[1].result.final_eval;
-  an << "\n## 4. Reading\n\n"
-     << "- On clean data the HD-trained model's evaluation Chamfer is " << fmt(hd_clean.chamfer / cd_clean->chamfer, 3)
-     << "x that of the CD-trained model, and its own metric (HD) is " << fmt(hd_clean.hausdorff, 4)
-     << " against the CD model's " << fmt(cd_clean->hausdorff, 4) << ".\n"
-     << "- Training with HD on noisy targets changes the evaluation HD by a factor "
-     << fmt(runs[3].result.final_eval.hausdorff / hd_clean.hausdorff, 3) << " and CD by "
-     << fmt(runs[3].result.final_eval.chamfer / hd_clean.chamfer, 3)
-     << "; for CD training the factors are " << fmt(runs[2].result.final_eval.hausdorff / cd_clean->hausdorff, 3)
-     << " and " << fmt(runs[2].result.final_eval.chamfer / cd_clean->chamfer, 3) << ".\n"
-     << "- The Hausdorff loss is decided by a single worst point of either cloud, so an outlier in the target "
-        "(the noisy set has " << "outliers by construction) sets the loss and receives all of the gradient, while the "
-        "rest of the prediction gets none; Chamfer averages over all points, so its gradient is dense and its value "
-        "robust to a few outliers. That sparse, outlier-driven gradient is why HD is mostly used as an evaluation "
-        "metric (worst-case error) rather than as a training loss.\n";
-  write_text_atomically(out / "analysis.md", an.str());
+  experiment.mean_shape_pooled = baseline_metrics(mean.pooled);
+  experiment.mean_shape_fitted = baseline_metrics(mean.fitted);
+  experiment.seconds = seconds_since(start);
+  return experiment;
 }
 
 }  // namespace vc3d::learning

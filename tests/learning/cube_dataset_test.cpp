@@ -172,16 +172,21 @@ BOOST_AUTO_TEST_CASE(writes_the_course_layout_and_loads_it_back) {
         BOOST_TEST(std::filesystem::exists(dir / variant / std::to_string(c) / (std::to_string(v) + ".ply")));
       }
   BOOST_TEST(std::filesystem::exists(dir / "meta.json"));
-  BOOST_TEST((vl::list_cubes(dir, "clean") == std::vector<int>{0, 1}));
-  const auto samples = vl::load_cube_samples(dir, "noisy", {1}, 32);
+  BOOST_TEST((vl::list_cubes(dir, vl::CubeVariant::clean) == std::vector<int>{0, 1}));
+  const auto samples = vl::load_cube_samples(dir, vl::CubeVariant::noisy, {1}, 32);
   BOOST_TEST(samples.images.sizes() == torch::IntArrayRef({2, 3, 32, 32}));
   BOOST_TEST(samples.points.sizes() == torch::IntArrayRef({2, o.points_per_view, 3}));
   const auto scene = vl::make_cube_scene(1, o);
   BOOST_TEST(vt::all_close(samples.points[1], vl::sample_cube_points(scene, 1, 1, true, o).to(torch::kFloat), 0, 1e-6));
   BOOST_TEST(samples.images.max().item<float>() <= 1.0f);
   BOOST_TEST(samples.images.max().item<float>() > 0.1f);
-  BOOST_CHECK_THROW(vl::load_cube_samples(dir, "dirty", {1}, 32), std::invalid_argument);
-  BOOST_CHECK_THROW(vl::load_cube_samples(dir, "clean", {5}, 32), std::runtime_error);
+  BOOST_CHECK_THROW(vl::parse_cube_variant("dirty"), std::invalid_argument);
+  BOOST_TEST((vl::parse_cube_variant(vl::to_string(vl::CubeVariant::noisy)) == vl::CubeVariant::noisy));
+  // The PNGs hold the rendered bytes exactly (loaded at their own size, no resampling).
+  const auto full = vl::load_cube_samples(dir, vl::CubeVariant::clean, {1}, o.image_size);
+  const auto rendered = vl::render_cube(scene, 1, o).permute({2, 0, 1}).to(torch::kFloat) / 255;
+  BOOST_TEST(vt::all_close(full.images[1], rendered, 0, 1e-6));
+  BOOST_CHECK_THROW(vl::load_cube_samples(dir, vl::CubeVariant::clean, {5}, 32), std::runtime_error);
   std::filesystem::remove_all(dir);
 }
 

@@ -1,6 +1,7 @@
 // Smoke tests of the network and the training loop, the split, the baseline, and the tools.
 #include <boost/test/unit_test.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -53,7 +54,6 @@ vl::PointsRunOptions tiny_run(const std::filesystem::path& data) {
   o.model.num_points = 64;
   o.train.epochs = 2;
   o.train.batch_size = 4;
-  o.grid_views = 2;
   return o;
 }
 
@@ -96,7 +96,7 @@ BOOST_AUTO_TEST_SUITE(training)
 
 BOOST_AUTO_TEST_CASE(model_shapes_and_errors) {
   torch::manual_seed(0);
-  for (const std::string decoder : {"fc", "folding"}) {
+  for (const vl::PointDecoder decoder : {vl::PointDecoder::fc, vl::PointDecoder::folding}) {
     vl::ImageToPointsOptions o;
     o.image_size = 32;
     o.channels = 4;
@@ -113,8 +113,10 @@ BOOST_AUTO_TEST_CASE(model_shapes_and_errors) {
   bad.image_size = 30;
   BOOST_CHECK_THROW(vl::ImageToPoints{bad}, std::invalid_argument);
   bad = {};
-  bad.decoder = "deconv";
+  bad.decoder = static_cast<vl::PointDecoder>(7);
   BOOST_CHECK_THROW(vl::ImageToPoints{bad}, std::invalid_argument);
+  BOOST_CHECK_THROW(vl::parse_point_decoder("deconv"), std::invalid_argument);
+  BOOST_TEST((vl::parse_point_decoder(vl::to_string(vl::PointDecoder::folding)) == vl::PointDecoder::folding));
   const auto sphere = vl::fibonacci_sphere(100);
   BOOST_TEST(vt::all_close(sphere.norm(2, 1), torch::ones({100}), 1e-6));
 }
@@ -135,9 +137,9 @@ BOOST_AUTO_TEST_CASE(split_is_disjoint_and_checked) {
 BOOST_AUTO_TEST_CASE(two_step_training_reduces_the_loss_for_both_losses_and_decoders) {
   const auto data = temp_dir("data");
   vl::write_cube_dataset(data, tiny_data());
-  const auto samples = vl::load_cube_samples(data, "clean", {0, 1, 2, 3}, 16);
-  for (const std::string loss : {"chamfer", "hausdorff"})
-    for (const std::string decoder : {"fc", "folding"}) {
+  const auto samples = vl::load_cube_samples(data, vl::CubeVariant::clean, {0, 1, 2, 3}, 16);
+  for (const vl::PointsLoss loss : {vl::PointsLoss::chamfer, vl::PointsLoss::hausdorff})
+    for (const vl::PointDecoder decoder : {vl::PointDecoder::fc, vl::PointDecoder::folding}) {
       auto run = tiny_run(data);
       run.model.decoder = decoder;
       run.train.loss = loss;
@@ -155,8 +157,8 @@ BOOST_AUTO_TEST_CASE(two_step_training_reduces_the_loss_for_both_losses_and_deco
         BOOST_TEST(r.grad_fraction > 0);
         BOOST_TEST(r.grad_fraction <= 1);
       }
-      if (loss == "hausdorff") BOOST_TEST(history[0].grad_fraction <= 1.0 / 64 + 1e-12);  // one point per cloud
-      if (loss == "chamfer") BOOST_TEST(history[0].grad_fraction == 1.0);
+      if (loss == vl::PointsLoss::hausdorff) BOOST_TEST(history[0].grad_fraction <= 1.0 / 64 + 1e-12);  // one point per cloud
+      if (loss == vl::PointsLoss::chamfer) BOOST_TEST(history[0].grad_fraction == 1.0);
       const auto after = vl::predict(model, samples.images);
       BOOST_TEST(!torch::equal(before, after));  // the parameters moved
     }
@@ -166,12 +168,25 @@ BOOST_AUTO_TEST_CASE(two_step_training_reduces_the_loss_for_both_losses_and_deco
 BOOST_AUTO_TEST_CASE(evaluation_metrics_match_the_ops) {
   torch::manual_seed(1);
   const auto pred = torch::randn({3, 40, 3}), clean = torch::randn({3, 50, 3}), noisy = clean + 0.1;
-  const auto m = vl::evaluate_predictions(pred, noisy, clean, "chamfer", 0.5);
-  BOOST_TEST(m.chamfer == vl::chamfer_distance(pred, clean).mean().item<double>(), boost::test_tools::tolerance(1e-6));
+  const auto m = vl::evaluate_predictions(pred, noisy, clean, vl::PointsLoss::chamfer, 0.5);
+  // Slow, obvious references: all pairwise distances, per view.
+  double cd = 0, hd = 0, f = 0;
+  for (int b = 0; b < 3; ++b) {
+    const auto d = torch::cdist(pred[b].to(torch::kDouble), clean[b].to(torch::kDouble));
+    const auto a = std::get<0>(d.min(1)), c = std::get<0>(d.min(0));
+    cd += (a.pow(2).mean() + c.pow(2).mean()).item<double>() / 3;
+    hd += std::max(a.max().item<double>(), c.max().item<double>()) / 3;
+    const double p = (a < 0.5).to(torch::kDouble).mean().item<double>(), r = (c < 0.5).to(torch::kDouble).mean().item<double>();
+    f += (p + r > 0 ? 2 * p * r / (p + r) : 0.0) / 3;
+  }
+  BOOST_TEST(m.chamfer == cd, boost::test_tools::tolerance(1e-5));
+  BOOST_TEST(m.hausdorff == hd, boost::test_tools::tolerance(1e-5));
+  BOOST_TEST(m.fscore == f, boost::test_tools::tolerance(1e-9));
   BOOST_TEST(m.own_loss == vl::chamfer_distance(pred, noisy).mean().item<double>(), boost::test_tools::tolerance(1e-6));
-  BOOST_TEST(m.fscore >= 0);
-  BOOST_TEST(m.fscore <= 1);
-  BOOST_CHECK_THROW(vl::evaluate_predictions(pred, noisy, clean, "l2", 0.5), std::invalid_argument);
+  const auto h = vl::evaluate_predictions(pred, clean, clean, vl::PointsLoss::hausdorff, 0.5);
+  BOOST_TEST(h.own_loss == h.hausdorff);
+  BOOST_CHECK_THROW(vl::evaluate_predictions(pred, noisy, clean, vl::PointsLoss::chamfer, 0), std::invalid_argument);
+  BOOST_CHECK_THROW(vl::parse_points_loss("l2"), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(mean_shape_fitting_lowers_the_training_chamfer) {
@@ -184,25 +199,107 @@ BOOST_AUTO_TEST_CASE(mean_shape_fitting_lowers_the_training_chamfer) {
   BOOST_TEST(cd(mean.fitted) < cd(mean.pooled));
 }
 
-BOOST_AUTO_TEST_CASE(run_writes_logs_checkpoint_clouds_and_grid) {
+BOOST_AUTO_TEST_CASE(run_returns_history_predictions_and_its_split) {
   const auto data = temp_dir("run_data"), out = temp_dir("run_out");
   vl::write_cube_dataset(data, tiny_data());
   auto run = tiny_run(data);
-  run.variant = "noisy";
-  const auto result = vl::run_points_training(run, out);
+  run.variant = vl::CubeVariant::noisy;
+  std::filesystem::create_directories(out);
+  int epochs_seen = 0;
+  const auto result = vl::run_points_training(run, out / "checkpoint.pt", [&](const vl::EpochRecord&) { ++epochs_seen; });
   BOOST_TEST(result.history.size() == 2u);
-  for (const char* f : {"history.csv", "history.json", "checkpoint.pt", "predictions.png", "metrics.json"})
-    BOOST_TEST(std::filesystem::exists(out / f), f);
-  int ply = 0;
-  for (const auto& e : std::filesystem::directory_iterator(out / "predictions")) ply += e.path().extension() == ".ply";
-  BOOST_TEST(ply == 4);
-  std::ifstream csv(out / "history.csv");
-  std::string line;
-  int lines = 0;
-  while (std::getline(csv, line)) ++lines;
-  BOOST_TEST(lines == 3);  // header + 2 epochs
+  BOOST_TEST(epochs_seen == 2);
+  BOOST_TEST(std::filesystem::exists(out / "checkpoint.pt"));
+  BOOST_TEST(result.train_cubes.size() == 2u);
+  BOOST_TEST(result.eval_cubes.size() == 2u);
+  BOOST_TEST(result.predictions.sizes() == torch::IntArrayRef({6, 64, 3}));  // 2 cubes x 3 views
+  BOOST_TEST(result.eval_target.sizes() == result.eval.points.sizes());
+  BOOST_TEST(!torch::equal(result.eval_target, result.eval.points));  // noisy targets, clean reference
+  BOOST_TEST(result.meta.focal == tiny_data().focal);
+  BOOST_TEST(result.final_eval.chamfer == result.history.back().eval.chamfer);
+  // No meta.json, or one without the focal length: an error naming the file, never a default.
+  auto meta = read_text(data / "meta.json");
+  std::filesystem::remove(data / "meta.json");
+  BOOST_CHECK_THROW(vl::run_points_training(run), vc3d::InputError);
+  std::ofstream(data / "meta.json") << R"({"options": {"num_cubes": 4, "views_per_cube": 3, "image_size": 32}})";
+  try {
+    vl::validate(run);
+    BOOST_TEST(false, "no error for a meta.json without focal");
+  } catch (const vc3d::InputError& e) {
+    BOOST_TEST(std::string(e.what()).find("meta.json") != std::string::npos, e.what());
+    BOOST_TEST(std::string(e.what()).find("focal") != std::string::npos, e.what());
+  }
+  std::ofstream(data / "meta.json") << meta;
   std::filesystem::remove_all(data);
   std::filesystem::remove_all(out);
+}
+
+BOOST_AUTO_TEST_CASE(parallel_hooks_are_called_and_one_process_is_unchanged) {
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  const auto data = temp_dir("hooks_data");
+  vl::write_cube_dataset(data, tiny_data());
+  const auto clean = vl::load_cube_samples(data, vl::CubeVariant::clean, {0, 1, 2, 3}, 16);
+  vl::TrainOptions o;
+  o.epochs = 2;
+  o.batch_size = 4;  // 3 steps per epoch over the 12 views
+  const auto opts = tiny_run(data).model;
+  auto train = [&](const vl::ParallelHooks& hooks) {
+    torch::manual_seed(5);
+    vl::ImageToPoints model(opts);
+    vl::train_image_to_points(model, clean, clean.images, clean.points, clean.points, o, {}, {}, hooks);
+    return flat_state(model);
+  };
+  const auto plain = train({});
+  int backward = 0, synchronized = 0;
+  std::size_t parameters = 0, tensors = 0;
+  vl::ParallelHooks hooks;
+  hooks.after_backward = [&](const std::vector<torch::Tensor>& p) {
+    ++backward;
+    parameters = p.size();
+    for (const auto& t : p) BOOST_TEST_REQUIRE(t.grad().defined());
+  };
+  hooks.synchronize = [&](const std::vector<torch::Tensor>& t) {
+    ++synchronized;
+    tensors = t.size();
+  };
+  BOOST_TEST(torch::equal(train(hooks), plain));  // no-op hooks change nothing
+  BOOST_TEST(backward == 6);
+  BOOST_TEST(synchronized == 1);
+  vl::ImageToPoints model(opts);
+  BOOST_TEST(parameters == model->parameters().size());
+  BOOST_TEST(tensors == model->parameters().size() + model->buffers().size());
+  // Two processes: rank 1 draws its own share; a bad rank or a too-small batch is refused.
+  vl::ParallelHooks rank1;
+  rank1.rank = 1;
+  rank1.world_size = 2;
+  rank1.writes_outputs = false;
+  BOOST_TEST(!torch::equal(train(rank1), plain));
+  rank1.rank = 2;
+  BOOST_CHECK_THROW(train(rank1), std::invalid_argument);
+  rank1.rank = 1;
+  rank1.world_size = 3;  // 4 views over 3 processes: a share of 1, too few for BatchNorm
+  BOOST_CHECK_THROW(train(rank1), std::invalid_argument);
+  at::set_num_threads(threads);
+  std::filesystem::remove_all(data);
+}
+
+BOOST_AUTO_TEST_CASE(parallel_batches_depend_on_seed_step_and_rank_only) {
+  // Shares of 7 views over 3 ranks: 3, 2, 2, each distinct indices in range, reproducible.
+  for (int rank = 0; rank < 3; ++rank) {
+    const auto a = vl::parallel_batch(20, 7, 11, 5, rank, 3);
+    BOOST_TEST(a.numel() == (rank == 0 ? 3 : 2));
+    BOOST_TEST(std::get<0>(at::_unique(a)).numel() == a.numel());
+    BOOST_TEST(a.min().item<std::int64_t>() >= 0);
+    BOOST_TEST(a.max().item<std::int64_t>() < 20);
+    torch::manual_seed(rank);  // the default generator plays no part
+    BOOST_TEST(torch::equal(a, vl::parallel_batch(20, 7, 11, 5, rank, 3)));
+  }
+  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 11, 6, 0, 2)));
+  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 11, 5, 1, 2)));
+  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 12, 5, 0, 2)));
+  BOOST_CHECK_THROW(vl::parallel_batch(3, 8, 0, 0, 0, 2), std::invalid_argument);  // share 4 > 3 views
+  BOOST_CHECK_THROW(vl::parallel_batch(10, 8, 0, 0, 2, 2), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(interrupted_training_resumes_to_the_uninterrupted_parameters) {
@@ -213,7 +310,7 @@ BOOST_AUTO_TEST_CASE(interrupted_training_resumes_to_the_uninterrupted_parameter
   at::set_num_threads(1);
   const auto data = temp_dir("resume_data"), out = temp_dir("resume_out");
   vl::write_cube_dataset(data, tiny_data());
-  const auto clean = vl::load_cube_samples(data, "clean", {0, 1, 2, 3}, 16);
+  const auto clean = vl::load_cube_samples(data, vl::CubeVariant::clean, {0, 1, 2, 3}, 16);
   vl::TrainOptions o;
   o.epochs = 4;
   o.batch_size = 2;  // 6 steps per epoch over the 12 views
@@ -334,6 +431,40 @@ BOOST_AUTO_TEST_CASE(cubes_and_points_exit_codes) {
   // 3 cubes cannot make the default 80/20 split: a clear one-line error, exit 2.
   BOOST_TEST(run(bin + "/vc3d-points train --config " + cfg + " --data " + out.string() +
                  " --output-dir " + (out / "run").string()) == 2);
+  std::filesystem::remove_all(out);
+}
+
+BOOST_AUTO_TEST_CASE(points_train_and_experiment_write_their_files) {
+  const std::string bin = VC3D_BIN_DIR;
+  const auto data = temp_dir("files_data"), out = temp_dir("files_out");
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-cubes --output-dir " + data.string() +
+                         " --num-cubes 4 --set cubes.views_per_cube=3 --set cubes.image_size=32 --set cubes.points_per_view=64") == 0);
+  const std::string cfg = std::string(VC3D_SOURCE_DIR) + "/configs/points.yaml";
+  const std::string args = " --config " + cfg + " --data " + data.string() +
+                           " --threads 1 --set split.train_cubes=2 --set split.eval_cubes=2 --set model.image_size=16"
+                           " --set model.channels=4 --set model.feature_dim=16 --set model.num_points=64"
+                           " --set train.epochs=2 --set train.batch_size=4 --set output.grid_views=2";
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-points train --variant noisy" + args + " --output-dir " + (out / "train").string()) == 0);
+  for (const char* f : {"history.csv", "history.json", "checkpoint.pt", "predictions.png", "metrics.json"})
+    BOOST_TEST(std::filesystem::exists(out / "train" / f), f);
+  int ply = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out / "train" / "predictions")) ply += e.path().extension() == ".ply";
+  BOOST_TEST(ply == 4);
+  const std::string csv = read_text(out / "train" / "history.csv");
+  BOOST_TEST(std::count(csv.begin(), csv.end(), '\n') == 3);  // header + 2 epochs
+  BOOST_TEST(csv.rfind("epoch,evaluated,train_loss,grad_fraction,eval_own_loss,eval_chamfer,eval_hausdorff,eval_fscore,seconds\n", 0) == 0);
+  const std::string metrics = read_text(out / "train" / "metrics.json");
+  BOOST_TEST(metrics.find("\"variant\": \"noisy\"") != std::string::npos, metrics);
+  BOOST_TEST(run(bin + "/vc3d-points train" + args + " --set output.grid_views=65 --output-dir " + (out / "bad").string()) == 2);
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-points experiment" + args + " --set baseline.steps=5 --output-dir " + (out / "exp").string()) == 0);
+  for (const char* f : {"table.md", "table.json", "analysis.md"}) BOOST_TEST(std::filesystem::exists(out / "exp" / f), f);
+  for (const char* r : {"clean_chamfer", "clean_hausdorff", "noisy_chamfer", "noisy_hausdorff"})
+    for (const char* f : {"history.csv", "metrics.json", "predictions.png", "checkpoint.pt"})
+      BOOST_TEST(std::filesystem::exists(out / "exp" / r / f), r << "/" << f);
+  const std::string table = read_text(out / "exp" / "table.json");
+  for (const char* key : {"cd_ratio_fitted_mean_shape", "mean_shape_pooled", "noisy_hausdorff", "threads"})
+    BOOST_TEST(table.find(key) != std::string::npos, key);
+  std::filesystem::remove_all(data);
   std::filesystem::remove_all(out);
 }
 

@@ -1,15 +1,19 @@
 // vc3d-points: single image to point cloud on the cube dataset (train one model, or run the
 // four-way Chamfer/Hausdorff x clean/noisy experiment).
+#include "points_run.h"
 #include "tool_main.h"
 #include "vc3d/learning/points_training.h"
 
 #include <iostream>
+#include <map>
 
 namespace {
 
+namespace vl = vc3d::learning;
+
 // Reads every key of configs/points.yaml into the run options (defaults where a key is absent).
-vc3d::learning::PointsRunOptions read_options(vc3d::tools::Config& c) {
-  vc3d::learning::PointsRunOptions o;
+vl::PointsRunOptions read_options(vc3d::tools::Config& c) {
+  vl::PointsRunOptions o;
   o.split.train_cubes = c.get<int>("split.train_cubes", o.split.train_cubes);
   o.split.eval_cubes = c.get<int>("split.eval_cubes", o.split.eval_cubes);
   o.split.seed = c.get<std::uint64_t>("split.seed", o.split.seed);
@@ -17,7 +21,7 @@ vc3d::learning::PointsRunOptions read_options(vc3d::tools::Config& c) {
   o.model.channels = c.get<int>("model.channels", o.model.channels);
   o.model.feature_dim = c.get<int>("model.feature_dim", o.model.feature_dim);
   o.model.num_points = c.get<int>("model.num_points", o.model.num_points);
-  o.model.decoder = c.get<std::string>("model.decoder", o.model.decoder);
+  o.model.decoder = vl::parse_point_decoder(c.get<std::string>("model.decoder", vl::to_string(o.model.decoder)));
   o.train.epochs = c.get<int>("train.epochs", o.train.epochs);
   o.train.batch_size = c.get<int>("train.batch_size", o.train.batch_size);
   o.train.learning_rate = c.get<double>("train.learning_rate", o.train.learning_rate);
@@ -26,7 +30,6 @@ vc3d::learning::PointsRunOptions read_options(vc3d::tools::Config& c) {
   o.train.fscore_threshold = c.get<double>("train.fscore_threshold", o.train.fscore_threshold);
   o.train.eval_every = c.get<int>("train.eval_every", o.train.eval_every);
   o.checkpoint_every = c.get<int>("output.checkpoint_every", o.checkpoint_every);
-  o.grid_views = c.get<int>("output.grid_views", o.grid_views);
   return o;
 }
 
@@ -52,35 +55,61 @@ int main(int argc, char** argv) {
     vc3d::tools::CommonOptions& opts = is_train ? train_opts : exp_opts;
     vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts);
-    vc3d::learning::PointsRunOptions o = read_options(config);
+    vl::PointsRunOptions o = read_options(config);
+    const int grid_views = config.get<int>("output.grid_views", 6);
     const int baseline_steps = config.get<int>("baseline.steps", 300);
     config.check_all_used();
+    if (grid_views < 0 || grid_views > 64)
+      throw std::invalid_argument("output.grid_views is " + std::to_string(grid_views) + "; expected 0..64");
     o.data_dir = is_train ? train_data : exp_data;
     if (!std::filesystem::is_directory(o.data_dir / "clean"))
       throw vc3d::tools::UsageError("--data " + o.data_dir.string() + " has no clean/ folder; expected vc3d-cubes output");
     if (is_train) {
-      o.variant = variant;
-      o.train.loss = loss;
+      o.variant = vl::parse_cube_variant(variant);
+      o.train.loss = vl::parse_points_loss(loss);
       o.resume = resume;
     }
-    vc3d::learning::validate(o);  // every option and the split, before anything is written
+    vl::validate(o);  // every option, the split and meta.json, before anything is written
     const auto checkpoint = opts.output_dir / "checkpoint.pt";
+    std::vector<vl::EpochRecord> before;
     if (resume) {
       if (!std::filesystem::exists(checkpoint))
         throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string());
-      vc3d::learning::read_points_checkpoint(checkpoint);  // a corrupt one is bad input (exit 2)
+      before = vl::read_points_checkpoint(checkpoint).history;  // a corrupt one is bad input (exit 2)
     }
     vc3d::tools::RunStart start;
     start.resume = resume;
     if (is_train) start.resume_hint = "--resume to continue its training";
     vc3d::tools::begin_run(opts, config, start);
+    namespace pts = vc3d::tools::points;
     try {
       if (is_train) {
-        const auto r = vc3d::learning::run_points_training(o, opts.output_dir);
+        const std::string label = vl::run_name(o.variant, o.train.loss);
+        std::cerr << "vc3d-points: " << label << ": training on " << o.split.train_cubes << " cubes, evaluating on "
+                  << o.split.eval_cubes << "\n";
+        if (resume)
+          std::cerr << "vc3d-points: resuming after epoch " << before.size() << "\n";
+        const auto r = vl::run_points_training(o, checkpoint, pts::RunLog(opts.output_dir, label, o.train.epochs, before));
+        pts::write_run(opts.output_dir, o, r, grid_views);
         std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
                   << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
       } else {
-        vc3d::learning::run_points_experiment(o, baseline_steps, opts.output_dir);
+        std::map<std::string, pts::RunLog> logs;
+        const auto experiment = vl::run_points_experiment(
+            o, baseline_steps, [&](const std::string& run) { return opts.output_dir / run / "checkpoint.pt"; },
+            [&](const std::string& run, const vl::EpochRecord& r) {
+              auto it = logs.find(run);
+              if (it == logs.end())
+                it = logs.emplace(run, pts::RunLog(opts.output_dir / run, run, o.train.epochs)).first;
+              it->second(r);
+            },
+            [&](const vl::PointsExperimentRun& run) {
+              vl::PointsRunOptions ro = o;
+              ro.variant = run.variant;
+              ro.train.loss = run.loss;
+              pts::write_run(opts.output_dir / vl::run_name(run.variant, run.loss), ro, run.result, grid_views);
+            });
+        pts::write_experiment(opts.output_dir, o, experiment);
         std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
       }
     } catch (const vc3d::Interrupted& e) {

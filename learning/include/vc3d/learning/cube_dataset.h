@@ -79,7 +79,7 @@ struct CubeDatasetMeta {
 };
 
 /// Reads DIR/meta.json. Throws vc3d::InputError (a std::runtime_error) naming the file when it
-/// is missing, not JSON, or holds a value of the wrong type or range.
+/// is missing, not JSON, lacks one of the four options, or holds a value of the wrong type or range.
 CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir);
 
 /// Views of a set of cubes loaded for training: images resized to image_size.
@@ -90,14 +90,23 @@ struct CubeSamples {
   torch::Tensor view;    // (K,) int64 view index
 };
 
-/// Loads every view of `cubes` from DIR/<variant>/ (variant "clean" or "noisy"), images area-
-/// resized to image_size x image_size. Throws std::invalid_argument for a bad variant or size,
-/// vc3d::InputError (a std::runtime_error) for a missing or unreadable file or clouds of
-/// differing sizes.
-CubeSamples load_cube_samples(const std::filesystem::path& dir, const std::string& variant,
+/// The two variants of the data set, each a folder DIR/<name>/.
+enum class CubeVariant {
+  clean,  // exact surface samples
+  noisy,  // jitter, outliers and holes (CubeDatasetOptions' noise model)
+};
+/// "clean" or "noisy": the variant's folder name.
+std::string to_string(CubeVariant variant);
+/// The variant named `name`; throws std::invalid_argument listing the valid names.
+CubeVariant parse_cube_variant(const std::string& name);
+
+/// Loads every view of `cubes` from DIR/<variant>/, images area-resized to image_size x
+/// image_size. Throws std::invalid_argument for a bad size, vc3d::InputError (a
+/// std::runtime_error) for a missing or unreadable file or clouds of differing sizes.
+CubeSamples load_cube_samples(const std::filesystem::path& dir, CubeVariant variant,
                               const std::vector<int>& cubes, int image_size);
 
 /// The cube indices found in DIR/<variant>/ (folders named by an integer), sorted.
-std::vector<int> list_cubes(const std::filesystem::path& dir, const std::string& variant);
+std::vector<int> list_cubes(const std::filesystem::path& dir, CubeVariant variant);
 
 }  // namespace vc3d::learning

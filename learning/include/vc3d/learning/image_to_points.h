@@ -10,13 +10,23 @@
 
 namespace vc3d::learning {
 
+/// The point decoder of ImageToPoints.
+enum class PointDecoder {
+  fc,       // an MLP from the feature to P x 3
+  folding,  // an MLP on (feature, sphere point) per point, deforming a Fibonacci sphere
+};
+/// "fc" or "folding".
+std::string to_string(PointDecoder decoder);
+/// The decoder named `name`; throws std::invalid_argument listing the valid names.
+PointDecoder parse_point_decoder(const std::string& name);
+
 /// Architecture of ImageToPoints; validated by the constructor.
 struct ImageToPointsOptions {
-  int image_size = 64;       // input side S (multiple of 16): 4 stride-2 conv blocks to S/16
-  int channels = 32;         // channels of the first conv block (doubling per block)
-  int feature_dim = 256;     // image feature (latent) size
-  int num_points = 1024;     // predicted points P
-  std::string decoder = "fc";// "fc": MLP to P x 3; "folding": MLP on (feature, sphere point)
+  int image_size = 64;                      // input side S (multiple of 16): 4 stride-2 conv blocks to S/16
+  int channels = 32;                        // channels of the first conv block (doubling per block)
+  int feature_dim = 256;                    // image feature (latent) size
+  int num_points = 1024;                    // predicted points P
+  PointDecoder decoder = PointDecoder::fc;  // the point decoder
 };
 
 /// images (B, 3, S, S) in [0, 1] -> points (B, P, 3) in camera coordinates (docs/conventions.md).

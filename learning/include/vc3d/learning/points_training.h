@@ -22,17 +22,60 @@ struct SplitOptions {
   std::uint64_t seed = 0;      // shuffles the cube list before the split
 };
 
+/// The training loss of ImageToPoints.
+enum class PointsLoss {
+  chamfer,    // squared Chamfer distance (chamfer_distance)
+  hausdorff,  // Hausdorff distance (hausdorff_distance)
+};
+/// "chamfer" or "hausdorff".
+std::string to_string(PointsLoss loss);
+/// The loss named `name`; throws std::invalid_argument listing the valid names.
+PointsLoss parse_points_loss(const std::string& name);
+
 /// The training recipe; validated by train_image_to_points().
 struct TrainOptions {
-  std::string loss = "chamfer";    // "chamfer" (squared, chamfer_distance) or "hausdorff"
+  PointsLoss loss = PointsLoss::chamfer;  // training loss
   int epochs = 40;                 // passes over the training views
-  int batch_size = 32;             // views per step
+  int batch_size = 32;             // views per step (the global batch, over all processes)
   double learning_rate = 1e-3;     // Adam
   double lr_decay = 0.3;           // learning rate multiplied by this at 60% and 85% of the epochs
   std::uint64_t seed = 0;          // initialisation and batch order
   double fscore_threshold = 0.05;  // F-score threshold, scene units
   int eval_every = 1;              // epochs between evaluations (the first and last always)
 };
+
+/// How train_image_to_points() shares its work with other processes (data-parallel training).
+/// The default is one process: every hook is empty and nothing changes.
+///
+/// With world_size > 1, every process runs the same loop on the same data and options:
+/// - the model is initialised from TrainOptions::seed on every process, then `synchronize` is
+///   called once with every parameter and buffer (after a resume too), so a broadcast from rank
+///   0 makes the processes start equal;
+/// - step s (counted from 0 over the whole run) draws this process's share of the global batch
+///   (batch_size / world_size views, one more on the first batch_size % world_size ranks) without
+///   replacement from a generator seeded by (TrainOptions::seed, s, rank), so the draw depends on
+///   nothing but the step and a resumed run draws what an uninterrupted one would; every epoch
+///   has the single-process number of steps;
+/// - `after_backward` is called after every backward pass and before the optimiser step with the
+///   parameters, whose gradients it should average over the processes (all-reduce / world_size);
+/// - only a process with writes_outputs set writes checkpoints; the others still evaluate and
+///   call on_epoch (the metrics are the same on every process once the parameters agree).
+/// With world_size == 1 the batches are consecutive slices of a per-epoch permutation drawn from
+/// torch's default generator (as always), and the hooks, if set, are called all the same.
+struct ParallelHooks {
+  int rank = 0;               // this process, in [0, world_size)
+  int world_size = 1;         // processes sharing the global batch, >= 1
+  bool writes_outputs = true; // whether this process writes checkpoints (rank 0 in practice)
+  std::function<void(const std::vector<torch::Tensor>& parameters)> after_backward;  // gradient all-reduce
+  std::function<void(const std::vector<torch::Tensor>& tensors)> synchronize;        // broadcast at start/resume
+};
+
+/// This process's views of step `step` under `hooks` with world_size > 1 (see ParallelHooks):
+/// (share,) int64 indices into the num_views training views, distinct, drawn from a generator
+/// seeded by (seed, step, rank). Throws std::invalid_argument when the share is < 1 or larger
+/// than num_views.
+torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64_t seed, std::int64_t step,
+                             int rank, int world_size);
 
 /// Metrics on an evaluation set (means over its views).
 struct EvalMetrics {
@@ -62,8 +105,10 @@ torch::Tensor predict(ImageToPoints& model, const torch::Tensor& images, int bat
 
 /// Metrics of predictions (K, P, 3) against `target` (the variant's clouds, for own_loss) and
 /// `clean` (K, M, 3).
+/// CD, HD and F are those of chamfer_distance(), hausdorff_distance() and f_score() (means over
+/// the views). Throws std::invalid_argument for a threshold that is not finite and > 0.
 EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor& target,
-                                 const torch::Tensor& clean, const std::string& loss,
+                                 const torch::Tensor& clean, PointsLoss loss,
                                  double fscore_threshold);
 
 /// Where train_image_to_points() keeps its resumable state.
@@ -76,6 +121,7 @@ struct TrainCheckpoint {
 /// Trains `model` on `train` (images, the variant's clouds) and evaluates after every epoch on
 /// `eval_images` against `eval_target` and `eval_clean`; `on_epoch` is called after each epoch
 /// (for logs). Returns the per-epoch history (a resumed run's includes the epochs before it).
+/// `parallel` shares the work with other processes (ParallelHooks; the default is one process).
 ///
 /// With `checkpoint.path` set, the whole state (model, Adam, epoch and batch reached, the epoch's
 /// batch order, running sums, generator state, history) is written atomically every
@@ -89,7 +135,7 @@ std::vector<EpochRecord> train_image_to_points(
     ImageToPoints& model, const CubeSamples& train, const torch::Tensor& eval_images,
     const torch::Tensor& eval_target, const torch::Tensor& eval_clean, const TrainOptions& options,
     const std::function<void(const EpochRecord&)>& on_epoch = {},
-    const TrainCheckpoint& checkpoint = {});
+    const TrainCheckpoint& checkpoint = {}, const ParallelHooks& parallel = {});
 
 /// What a checkpoint of train_image_to_points() holds besides the weights.
 struct PointsCheckpointInfo {
@@ -112,39 +158,73 @@ struct MeanShape {
 MeanShape mean_shape_baseline(const torch::Tensor& train_points, int num_points, int steps,
                               std::uint64_t seed);
 
-/// Everything one training run of the tool needs.
+/// Everything one training run needs.
 struct PointsRunOptions {
-  std::filesystem::path data_dir;   // the cube dataset (DIR/{clean,noisy}/...)
-  std::string variant = "clean";    // "clean" or "noisy": the training targets
+  std::filesystem::path data_dir;                // the cube dataset (DIR/{clean,noisy}/..., DIR/meta.json)
+  CubeVariant variant = CubeVariant::clean;      // the training targets
   SplitOptions split;
   ImageToPointsOptions model;
   TrainOptions train;
-  int checkpoint_every = 10;        // epochs between checkpoints (the last epoch always)
-  int grid_views = 6;               // evaluation views in the picture grid and saved as PLY
-  bool resume = false;              // continue from <out>/checkpoint.pt (train_image_to_points)
+  int checkpoint_every = 10;        // epochs between checkpoints (the last epoch always), >= 1
+  bool resume = false;              // continue from the checkpoint (train_image_to_points)
 };
 
 /// Checks every option and that the data set at data_dir can make the split, reading no more
-/// than its folder names: what run_points_training() checks before it trains. Throws
-/// std::invalid_argument for a bad option, vc3d::InputError for a missing data set.
+/// than its folder names and meta.json: what run_points_training() checks before it trains.
+/// Throws std::invalid_argument for a bad option, vc3d::InputError for a missing data set or a
+/// missing or corrupt meta.json.
 void validate(const PointsRunOptions& options);
 
-/// Summary of one run.
+/// What one training run returns: the history, the final model's predictions on the
+/// evaluation views and what they are compared with.
 struct PointsRunResult {
   std::vector<EpochRecord> history;
-  EvalMetrics final_eval;
-  double seconds = 0;
+  EvalMetrics final_eval;          // history.back().eval
+  std::vector<int> train_cubes;    // the split
+  std::vector<int> eval_cubes;
+  CubeSamples eval;                // the evaluation views: images, clean clouds, cube and view ids (K)
+  torch::Tensor eval_target;       // (K, P, 3) the variant's evaluation clouds
+  torch::Tensor predictions;       // (K, P', 3) the trained model's clouds of the evaluation views
+  CubeDatasetMeta meta;            // the data set's meta.json (the cameras' focal length)
+  double seconds = 0;              // wall time of the run
 };
 
-/// Trains one model and writes to `out`: history.csv, history.json, checkpoint.pt (atomically,
-/// every checkpoint_every epochs and on SIGINT/SIGTERM, see train_image_to_points), predictions/<cube>_<view>_{pred,gt}.ply, predictions.png
-/// (input | ground truth | prediction for grid_views evaluation views) and metrics.json.
-/// Throws std::invalid_argument for bad options, std::runtime_error for IO failures.
-PointsRunResult run_points_training(const PointsRunOptions& options, const std::filesystem::path& out);
+/// Loads the split of `options.data_dir`, trains one model (train_image_to_points, checkpoints
+/// at `checkpoint` every checkpoint_every epochs when not empty, resumed from it when
+/// options.resume) and predicts the evaluation views. `on_epoch` sees every epoch (a resumed
+/// run's earlier ones are in the result's history, not replayed). Throws like validate() and
+/// train_image_to_points().
+PointsRunResult run_points_training(const PointsRunOptions& options, const std::filesystem::path& checkpoint = {},
+                                    const std::function<void(const EpochRecord&)>& on_epoch = {},
+                                    const ParallelHooks& parallel = {});
 
-/// Runs the four trainings (chamfer/hausdorff x clean/noisy) into out/<variant>_<loss>/, the
-/// mean-shape baselines, and writes out/table.md, out/table.json and out/analysis.md.
-void run_points_experiment(const PointsRunOptions& options, int baseline_steps,
-                           const std::filesystem::path& out);
+/// One training of the experiment.
+struct PointsExperimentRun {
+  CubeVariant variant = CubeVariant::clean;
+  PointsLoss loss = PointsLoss::chamfer;
+  PointsRunResult result;
+};
+/// "<variant>_<loss>", e.g. "noisy_hausdorff": the run's name in tables and folders.
+std::string run_name(CubeVariant variant, PointsLoss loss);
+
+/// The four-way experiment: chamfer/hausdorff x clean/noisy and the mean-shape baselines.
+struct PointsExperiment {
+  std::vector<PointsExperimentRun> runs;  // clean_chamfer, clean_hausdorff, noisy_chamfer, noisy_hausdorff
+  EvalMetrics mean_shape_pooled;          // MeanShape::pooled on the evaluation views (against clean)
+  EvalMetrics mean_shape_fitted;          // MeanShape::fitted, likewise
+  double seconds = 0;                     // wall time of the whole experiment
+};
+/// The experiment's run of `variant` and `loss`; throws std::out_of_range when it has none.
+const PointsExperimentRun& find_run(const PointsExperiment& experiment, CubeVariant variant, PointsLoss loss);
+
+/// Runs the four trainings of `base` (variant and loss replaced), each checkpointed at
+/// checkpoint_for(run name) when that function is given, and the mean-shape baselines (clean
+/// training clouds, `baseline_steps` Adam steps). `on_epoch(run name, record)` follows each
+/// training, `on_run` sees each finished run. Throws std::invalid_argument for bad options.
+PointsExperiment run_points_experiment(
+    const PointsRunOptions& base, int baseline_steps,
+    const std::function<std::filesystem::path(const std::string& run)>& checkpoint_for = {},
+    const std::function<void(const std::string& run, const EpochRecord&)>& on_epoch = {},
+    const std::function<void(const PointsExperimentRun&)>& on_run = {});
 
 }  // namespace vc3d::learning
