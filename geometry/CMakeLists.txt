@@ -26,3 +26,5 @@ vc3d_add_library(geometry
     CGAL::Eigen3_support)
 target_include_directories(vc3d_geometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(vc3d_geometry PRIVATE ${PCL_DEFINITIONS})
+# The shared nanoflann wrapper (vc3d/detail/kd_tree.h), private to the libraries.
+target_include_directories(vc3d_geometry PRIVATE ${PROJECT_SOURCE_DIR}/common/private)

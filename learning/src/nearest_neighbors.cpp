@@ -1,5 +1,5 @@
-// Exact nearest neighbours: a tiled brute-force scan and a nanoflann kd-tree, both with the
-// lowest-index tie rule. nanoflann is used (rather than a hand-written tree) because it is a kept,
+// Exact nearest neighbours: a tiled brute-force scan and a nanoflann kd-tree (the shared
+// wrapper vc3d/detail/kd_tree.h), both with the lowest-index tie rule. nanoflann is used (rather than a hand-written tree) because it is a kept,
 // header-only, exact kd-tree; the brute-force scan is hand-written because it is a few lines and
 // torch::cdist would need O(N M) memory.
 #include "vc3d/learning/nearest_neighbors.h"
@@ -9,9 +9,10 @@
 #include <memory>
 #include <vector>
 
-#include <nanoflann.hpp>
 
 #include <torch/utils.h>
+
+#include "vc3d/detail/kd_tree.h"
 
 namespace vc3d::learning {
 
@@ -116,17 +117,6 @@ void brute_force(const T* x, const T* y, std::int64_t B, std::int64_t n, std::in
   }
 }
 
-// nanoflann dataset adaptor over a contiguous (M, 3) array.
-template <typename T>
-struct CloudAdaptor {
-  const T* pts;
-  std::size_t n;
-  std::size_t kdtree_get_point_count() const { return n; }
-  T kdtree_get_pt(std::uint32_t i, std::size_t d) const { return pts[3 * i + d]; }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
-};
-
 // A 1-NN result set that keeps the lowest index among exactly equal distances. worstDist() is
 // widened by a few ulps so that nanoflann (which prunes with '<' at leaves) still offers
 // candidates at exactly the current best distance, including 0 for coincident points.
@@ -152,29 +142,22 @@ struct LowestIndexNearest {
 };
 
 template <typename T>
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<
-    nanoflann::L2_Simple_Adaptor<T, CloudAdaptor<T>, T, std::uint32_t>, CloudAdaptor<T>, 3,
-    std::uint32_t>;
+using KdTree = vc3d::detail::PointKdTree<T, std::uint32_t>;
 
 template <typename T>
 void kd_tree(const T* x, const T* y, std::int64_t B, std::int64_t n, std::int64_t m, T* d2,
              std::int64_t* idx) {
   TORCH_CHECK(m < static_cast<std::int64_t>(std::numeric_limits<std::uint32_t>::max()),
               "y has ", m, " points; the kd-tree path supports fewer than 2^32");
-  std::vector<CloudAdaptor<T>> adaptors(static_cast<std::size_t>(B));
   std::vector<std::unique_ptr<KdTree<T>>> trees(static_cast<std::size_t>(B));
-  const nanoflann::KDTreeSingleIndexAdaptorParams params(10);  // leaf size 10 (nanoflann's)
 #pragma omp parallel for schedule(dynamic, 1) if (B > 1)
-  for (std::int64_t b = 0; b < B; ++b) {
-    adaptors[b] = CloudAdaptor<T>{y + 3 * b * m, static_cast<std::size_t>(m)};
-    trees[b] = std::make_unique<KdTree<T>>(3, adaptors[b], params);
-  }
-  const nanoflann::SearchParams search(32, 0.0f, false);  // eps 0: exact
+  for (std::int64_t b = 0; b < B; ++b)
+    trees[b] = std::make_unique<KdTree<T>>(y + 3 * b * m, static_cast<std::size_t>(m));  // leaf size 10
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::int64_t t = 0; t < B * n; ++t) {
     const std::int64_t b = t / n;
     LowestIndexNearest<T> result;
-    trees[b]->findNeighbors(result, x + 3 * t, search);
+    trees[b]->find(result, x + 3 * t, 32, /*sorted=*/false);  // eps 0: exact
     idx[t] = result.index;
     const T* q = y + 3 * (b * m + result.index);
     d2[t] = sq_dist(x[3 * t], x[3 * t + 1], x[3 * t + 2], q[0], q[1], q[2]);
