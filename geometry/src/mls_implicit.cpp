@@ -252,7 +252,12 @@ std::unique_ptr<Context> make_context(const OffsetConstraints& c, const MlsOptio
   for (Eigen::Index i = 0; i < ctx->n; ++i) {
     const Eigen::RowVector3d d = c.points.row(ctx->n + i) - c.points.row(i);
     const double len = d.norm();
-    ctx->zero_normals.row(i) = len > 0 ? Eigen::RowVector3d(d / len) : Eigen::RowVector3d(0, 0, 1);
+    if (!(len > 0))
+      throw std::invalid_argument("MLS: constraint " + std::to_string(i) +
+                                  " has its outer offset point on its surface point (no offset "
+                                  "direction); expected points p, p + eps n, p - eps n with eps n != 0 "
+                                  "(make_offset_constraints)");
+    ctx->zero_normals.row(i) = d / len;
   }
   ctx->zeros = std::make_unique<detail::KdTree>(ctx->zero_points);
   return ctx;

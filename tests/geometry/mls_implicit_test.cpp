@@ -368,6 +368,16 @@ BOOST_AUTO_TEST_CASE(bad_options) {
   broken.values.conservativeResize(10);
   BOOST_CHECK_THROW(mls_implicit_grid(broken, grid, MlsOptions{}), std::invalid_argument);
   BOOST_CHECK_THROW(make_grid(cloud.points, 1), std::invalid_argument);
+  // A constraint whose outer offset sits on its surface point has no direction: an error naming
+  // it, never a made-up +z normal.
+  OffsetConstraints flat = c;
+  flat.points.row(100 + 7) = flat.points.row(7);
+  try {
+    mls_implicit_grid(flat, grid, MlsOptions{});
+    BOOST_TEST(false, "no error for a zero offset direction");
+  } catch (const std::invalid_argument& e) {
+    BOOST_TEST(std::string(e.what()).find("constraint 7") != std::string::npos, e.what());
+  }
 }
 
 BOOST_AUTO_TEST_SUITE_END()
