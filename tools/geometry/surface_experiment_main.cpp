@@ -1,6 +1,7 @@
 // vc3d-surface-experiment: the course's Problem 3 questions answered by measurement: MLS degrees
 // 0/1/2, a sweep of support and resolution, and every reference method, against a scanned mesh.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
@@ -34,6 +35,268 @@ std::string fmt(double v, const char* f = "%.4g") {
   return b;
 }
 
+// The settings of the experiment: MLS degrees 0/1/2, the sweep (not with --quick), references.
+std::vector<Setting> make_settings(const g::ReconstructOptions& base, bool quick) {
+  std::vector<Setting> settings;
+  for (int d = 0; d <= 2; ++d) {
+    Setting st{"mls-d" + std::to_string(d), base, 0};
+    st.options.mls.degree = d;
+    settings.push_back(st);
+  }
+  if (!quick) {
+    auto sweep = [&](const std::string& name, auto edit) {
+      Setting st{name, base, 1};
+      st.options.mls.degree = 1;
+      edit(st.options);
+      settings.push_back(st);
+    };
+    sweep("mls-d1-r3s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 3; });
+    sweep("mls-d1-r8s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 8; });
+    sweep("mls-d2-r8s", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.mls.radius_spacing_factor = 8; });
+    sweep("mls-d2-r8s-ridge1e-6", [](g::ReconstructOptions& o) {
+      o.mls.degree = 2;
+      o.mls.radius_spacing_factor = 8;
+      o.mls.regularisation = 1e-6;
+    });
+    sweep("mls-d1-knn20", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 20; });
+    sweep("mls-d1-knn60", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 60; });
+    sweep("mls-d1-gauss", [](g::ReconstructOptions& o) { o.mls.weight = g::MlsWeight::gaussian; });
+    sweep("mls-d1-res64", [](g::ReconstructOptions& o) { o.resolution = 64; });
+    sweep("mls-d1-res256", [](g::ReconstructOptions& o) { o.resolution = 256; });
+    sweep("mls-d1-trim3", [](g::ReconstructOptions& o) { o.trim_factor = 3; });
+    sweep("mls-d2-trim3", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.trim_factor = 3; });
+    sweep("mls-d1-cgal-mesher", [](g::ReconstructOptions& o) { o.mesher = g::Mesher::cgal; });
+  }
+  std::vector<g::SurfaceMethod> refs = {g::SurfaceMethod::cgal_poisson, g::SurfaceMethod::pcl_greedy};
+  if (!quick) {
+    refs.push_back(g::SurfaceMethod::pcl_poisson);
+    refs.push_back(g::SurfaceMethod::pcl_mls_greedy);
+  }
+  for (auto m : refs) {
+    Setting st{g::to_string(m), base, 2};
+    st.options.method = m;
+    settings.push_back(st);
+  }
+
+  return settings;
+}
+
+// Runs every setting; a reference library that fails is a result too (PCL's Poisson is known to).
+std::vector<Row> run_settings(const std::vector<Setting>& settings, const g::PointCloud& cloud, const g::TriangleMesh& ref,
+                              const g::MeshQualityOptions& quality, const std::filesystem::path& out, int image_size) {
+  std::vector<Row> rows;
+  for (std::size_t i = 0; i < settings.size(); ++i) {
+    std::cerr << "vc3d-surface-experiment: [" << i + 1 << "/" << settings.size() << "] " << settings[i].name << "\n";
+    try {
+      rows.push_back({settings[i], s::run_and_write(cloud, settings[i].options, &ref, quality,
+                                                    out / "runs" / settings[i].name, image_size)});
+    } catch (const std::runtime_error& e) {
+      std::cerr << "vc3d-surface-experiment: " << settings[i].name << " failed: " << e.what() << "\n";
+      Row failed{settings[i], {}};
+      failed.out.metrics = {{"method", settings[i].name}, {"error", e.what()}};
+      rows.push_back(failed);
+    }
+  }
+  return rows;
+}
+
+enum class TableFormat { markdown, csv };
+
+// The table's columns of one successful row, formatted for `format` (both tables share them).
+std::vector<std::string> row_columns(const Row& r, TableFormat format) {
+  const auto& o = r.setting.options;
+  const bool mls = o.method == g::SurfaceMethod::mls;
+  const bool md = format == TableFormat::markdown;
+  const auto& q = *r.out.quality;
+  const auto& rec = r.out.reconstruction;
+  auto number = [&](double v, const char* markdown_format) { return fmt(v, md ? markdown_format : "%g"); };
+  return {r.setting.name,
+          g::to_string(o.method) + (md && mls ? "/" + g::to_string(o.mesher) : ""),
+          mls ? std::to_string(o.mls.degree) : "-",
+          mls ? std::to_string(o.resolution) : "-",
+          mls ? fmt(rec.grid.voxel_size) : "-",
+          mls && rec.mls_stats.radius > 0 ? fmt(rec.mls_stats.radius) : "-",
+          std::to_string(rec.mesh.faces.rows()),
+          number(rec.total_seconds, "%.2f"),
+          number(q.chamfer, "%.4g"),
+          number(q.chamfer_rel, "%.4g"),
+          number(q.hausdorff, "%.4g"),
+          number(q.fscore, "%.4f"),
+          number(q.normal_consistency, "%.4f"),
+          number(q.signed_offset, "%.3g")};
+}
+
+std::string join(const std::vector<std::string>& columns, const std::string& separator) {
+  std::string line;
+  for (std::size_t i = 0; i < columns.size(); ++i) line += (i ? separator : "") + columns[i];
+  return line;
+}
+
+// table.md, table.csv and results.json.
+void write_tables(const std::filesystem::path& out, const std::vector<Row>& rows) {
+  std::ostringstream md, csv;
+  md << "| setting | method | degree | resolution | voxel size | support h | triangles | time (s) | "
+        "Chamfer | Chamfer / diag | Hausdorff | F-score@1% | normal consistency | signed offset |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  csv << "setting,method,degree,resolution,voxel_size,support_radius,triangles,time_s,chamfer,"
+         "chamfer_rel,hausdorff,fscore,normal_consistency,signed_offset\n";
+  nlohmann::json results = nlohmann::json::array();
+  for (const Row& r : rows) {
+    nlohmann::json j = r.out.metrics;
+    j["setting"] = r.setting.name;
+    results.push_back(j);
+    if (!r.out.quality) {
+      md << "| " << r.setting.name << " | " << g::to_string(r.setting.options.method) << " | failed: "
+         << r.out.metrics.value("error", "") << " |||||||||||\n";
+      continue;
+    }
+    md << "| " << join(row_columns(r, TableFormat::markdown), " | ") << " |\n";
+    csv << join(row_columns(r, TableFormat::csv), ",") << "\n";
+  }
+  vc3d::write_text_atomically(out / "table.md", md.str());
+  vc3d::write_text_atomically(out / "table.csv", csv.str());
+  s::write_json(out / "results.json", results);
+}
+
+const Row* find_row(const std::vector<Row>& rows, const std::string& name) {
+  for (const Row& r : rows)
+    if (r.setting.name == name && r.out.quality) return &r;
+  return nullptr;
+}
+
+// side_by_side.png (degrees 0, 1, 2 and the first reference, constraints underneath) and
+// speed_vs_error.png.
+void write_pictures(const std::filesystem::path& out, const g::PointCloud& cloud, const std::vector<Row>& rows,
+                    int image_size) {
+  const s::View view = s::frame(cloud.points, image_size);
+  std::vector<cv::Mat> tiles;
+  for (const std::string name : {"mls-d0", "mls-d1", "mls-d2", "cgal-poisson"}) {
+    cv::Mat tile;
+    if (const Row* r = find_row(rows, name)) {
+      tile = s::render_mesh(r->out.reconstruction.mesh, view);
+      s::label(tile, name + "  Chamfer " + fmt(r->out.quality->chamfer, "%.3g"));
+    } else {
+      tile = cv::Mat(image_size, image_size, CV_8UC3, cv::Scalar(255, 255, 255));
+      s::label(tile, name + " failed");
+    }
+    tiles.push_back(tile);
+  }
+  cv::Mat top, side;
+  cv::hconcat(tiles, top);
+  if (const Row* r = find_row(rows, "mls-d1")) {
+    std::vector<cv::Mat> bottom;
+    for (double az : {20.0, 110.0, 200.0, 290.0}) {
+      s::View v = view;
+      v.azimuth_deg = az;
+      cv::Mat t = s::render_values(r->out.reconstruction.constraints.points, r->out.reconstruction.constraints.values, v);
+      s::label(t, "constraints, azimuth " + fmt(az, "%.0f"));
+      bottom.push_back(t);
+    }
+    cv::Mat row2;
+    cv::hconcat(bottom, row2);
+    cv::vconcat(top, row2, side);
+  } else {
+    side = top;
+  }
+  s::write_png(out / "side_by_side.png", side);
+
+  // Speed against error.
+  std::vector<s::PlotPoint> pts;
+  for (const Row& r : rows)
+    if (r.out.quality)
+      pts.push_back({r.out.reconstruction.total_seconds, r.out.quality->chamfer_rel * 1e3, r.setting.name, r.setting.group});
+  s::write_png(out / "speed_vs_error.png",
+               s::scatter_plot(pts, "end-to-end time (s, log scale)", "Chamfer / bbox diagonal (x 1e-3)",
+                               "Speed against error: one point per method and setting", true));
+
+}
+
+// answers.md: the course's questions answered from the measured numbers.
+std::string answers(const std::vector<Row>& rows, const std::string& in, const g::PointCloud& cloud,
+                    const std::string& reference, const g::ReconstructOptions& base,
+                    const g::MeshQualityOptions& quality) {
+  std::ostringstream ans;
+  const Row *d0 = find_row(rows, "mls-d0"), *d1 = find_row(rows, "mls-d1"), *d2 = find_row(rows, "mls-d2"), *cp = find_row(rows, "cgal-poisson");
+  ans << "# Surface reconstruction: answers from this run\n\n"
+      << "Input: " << in << " (" << cloud.points.rows() << " points); reference: " << reference
+      << ". Numbers: `table.md` (Chamfer = symmetric mean point-to-surface distance, "
+      << quality.samples << " samples per mesh).\n\n";
+  if (d0 && d1) {
+    const double c0 = d0->out.quality->chamfer, c1 = d1->out.quality->chamfer;
+    const double s0 = d0->out.quality->signed_offset, s1 = d1->out.quality->signed_offset;
+    ans << "## f0 against f1\n\n"
+        << "At resolution " << base.resolution << " (voxel " << fmt(d1->out.reconstruction.grid.voxel_size)
+        << ", support h = " << fmt(d1->out.reconstruction.mls_stats.radius) << "), f0 (degree 0) has Chamfer "
+        << fmt(c0) << " and f1 (degree 1) " << fmt(c1) << ": f1 is "
+        << (c1 < c0 ? "closer to the scan by " : "farther from the scan by ") << fmt(100 * std::abs(c0 - c1) / c0, "%.1f")
+        << "%. Their mean signed offsets from the scan are " << fmt(s0) << " (f0) and " << fmt(s1)
+        << " (f1; positive = outside). "
+        << "f0 is a weighted average of the constraint values (Shepard): it cannot represent a slope, so inside "
+           "the support it blends the +eps and -eps layers by their weights; on a convex part the inner (-eps) layer "
+           "lies closer to a surface point than the outer one, gets more weight, and pushes the zero set outwards "
+           "(inwards on a concave part); "
+           "f1 fits a plane per point (it reproduces any linear field exactly), so its error is the plane's "
+           "misfit to a curved surface, which pulls the zero set towards the centre of curvature. Both errors grow "
+           "like curvature x h^2 and, as the signs above show"
+        << ((s0 > 0) != (s1 > 0) ? " (opposite here)" : "") << ", they act in different directions; "
+        << "the sweep rows show how f1's error depends on the support";
+    const Row *r3 = find_row(rows, "mls-d1-r3s"), *r8 = find_row(rows, "mls-d1-r8s");
+    if (r3 && r8)
+      ans << " (Chamfer " << fmt(r3->out.quality->chamfer) << " at h = " << fmt(r3->out.reconstruction.mls_stats.radius)
+          << ", " << fmt(r8->out.quality->chamfer) << " at h = " << fmt(r8->out.reconstruction.mls_stats.radius) << ")";
+    ans << ". ";
+    if (c1 < c0)
+      ans << "Here f1's plane fit wins.\n\n";
+    else if (r3 && r3->out.quality->chamfer < c0)
+      ans << "On this scan, at the default support, f0's error is the smaller one; with the smaller support of "
+             "mls-d1-r3s f1 beats f0.\n\n";
+    else
+      ans << "On this scan f0's error is the smaller one at every support tried.\n\n";
+  }
+  if (d1 && d2) {
+    const double c1 = d1->out.quality->chamfer, c2 = d2->out.quality->chamfer;
+    const double t1 = d1->out.reconstruction.total_seconds, t2 = d2->out.reconstruction.total_seconds;
+    const Row* d2wide = find_row(rows, "mls-d2-r8s");
+    ans << "## Does f2 do better?\n\n"
+        << (c2 < c1 ? "Yes, on this input: " : "No, not on this input: ") << "f2 has Chamfer " << fmt(c2) << " against f1's "
+        << fmt(c1) << " (" << (c2 < c1 ? "-" : "+") << fmt(100 * std::abs(c2 - c1) / c1, "%.1f") << "%), signed offset "
+        << fmt(d2->out.quality->signed_offset) << " against " << fmt(d1->out.quality->signed_offset) << ", Hausdorff "
+        << fmt(d2->out.quality->hausdorff) << " against " << fmt(d1->out.quality->hausdorff) << ", and costs "
+        << fmt(t2 / t1, "%.2f") << "x f1's time (" << fmt(t2, "%.2f") << " s against " << fmt(t1, "%.2f")
+        << " s). Why: the 10-term basis also represents curvature inside the support, which removes the "
+           "curvature x h^2 bias that f0 and f1 share. Why not always: it needs at least 20 well-spread "
+           "constraints per vertex (vertices given the outside value: "
+        << d2->out.reconstruction.mls_stats.outside_vertices << " for f2 against " << d1->out.reconstruction.mls_stats.outside_vertices
+        << " for f1), its system is ill-conditioned where the neighbours are nearly coplanar (a ridge keeps it finite), "
+           "and a quadratic extrapolates badly where the data are one-sided: at the band's edge, across the scan's "
+           "holes and at thin parts";
+    ans << ".";
+    const Row* noridge = find_row(rows, "mls-d2-r8s-ridge1e-6");
+    auto describe = [&](const Row* r) {
+      const bool broken = r->out.quality->chamfer > 2 * c2 ||
+                          r->out.reconstruction.mesh.faces.rows() > 1.5 * d2->out.reconstruction.mesh.faces.rows();
+      ans << r->setting.name << ": Chamfer " << fmt(r->out.quality->chamfer) << ", F-score "
+          << fmt(r->out.quality->fscore, "%.3f") << ", " << r->out.reconstruction.mesh.faces.rows() << " triangles"
+          << (broken ? " (spurious sheets: the fit breaks down)" : " (stable)");
+    };
+    if (d2wide && noridge) {
+      ans << " With a wide support and the default ridge (1e-3), ";
+      describe(d2wide);
+      ans << "; with the same support and a ridge of 1e-6, ";
+      describe(noridge);
+      ans << ".";
+    }
+    ans << "\n\n";
+  }
+  if (d1 && cp) {
+    ans << "## Against CGAL's Poisson\n\n"
+        << "f1: " << fmt(d1->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer " << fmt(d1->out.quality->chamfer)
+        << "; CGAL Poisson: " << fmt(cp->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer "
+        << fmt(cp->out.quality->chamfer) << ".\n";
+  }
+  return ans.str();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -62,229 +325,10 @@ int main(int argc, char** argv) {
     const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
     const g::PointCloud cloud = g::read_ply_points(in);
     const g::TriangleMesh ref = g::read_ply_mesh(reference);
-
-    std::vector<Setting> settings;
-    for (int d = 0; d <= 2; ++d) {
-      Setting st{"mls-d" + std::to_string(d), base, 0};
-      st.options.mls.degree = d;
-      settings.push_back(st);
-    }
-    if (!quick) {
-      auto sweep = [&](const std::string& name, auto edit) {
-        Setting st{name, base, 1};
-        st.options.mls.degree = 1;
-        edit(st.options);
-        settings.push_back(st);
-      };
-      sweep("mls-d1-r3s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 3; });
-      sweep("mls-d1-r8s", [](g::ReconstructOptions& o) { o.mls.radius_spacing_factor = 8; });
-      sweep("mls-d2-r8s", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.mls.radius_spacing_factor = 8; });
-      sweep("mls-d2-r8s-ridge1e-6", [](g::ReconstructOptions& o) {
-        o.mls.degree = 2;
-        o.mls.radius_spacing_factor = 8;
-        o.mls.regularisation = 1e-6;
-      });
-      sweep("mls-d1-knn20", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 20; });
-      sweep("mls-d1-knn60", [](g::ReconstructOptions& o) { o.mls.neighbours = g::MlsNeighbours::knn; o.mls.k = 60; });
-      sweep("mls-d1-gauss", [](g::ReconstructOptions& o) { o.mls.weight = g::MlsWeight::gaussian; });
-      sweep("mls-d1-res64", [](g::ReconstructOptions& o) { o.resolution = 64; });
-      sweep("mls-d1-res256", [](g::ReconstructOptions& o) { o.resolution = 256; });
-      sweep("mls-d1-trim3", [](g::ReconstructOptions& o) { o.trim_factor = 3; });
-      sweep("mls-d2-trim3", [](g::ReconstructOptions& o) { o.mls.degree = 2; o.trim_factor = 3; });
-      sweep("mls-d1-cgal-mesher", [](g::ReconstructOptions& o) { o.mesher = g::Mesher::cgal; });
-    }
-    std::vector<g::SurfaceMethod> refs = {g::SurfaceMethod::cgal_poisson, g::SurfaceMethod::pcl_greedy};
-    if (!quick) {
-      refs.push_back(g::SurfaceMethod::pcl_poisson);
-      refs.push_back(g::SurfaceMethod::pcl_mls_greedy);
-    }
-    for (auto m : refs) {
-      Setting st{g::to_string(m), base, 2};
-      st.options.method = m;
-      settings.push_back(st);
-    }
-
-    std::vector<Row> rows;
-    for (std::size_t i = 0; i < settings.size(); ++i) {
-      std::cerr << "vc3d-surface-experiment: [" << i + 1 << "/" << settings.size() << "] " << settings[i].name << "\n";
-      try {
-        rows.push_back({settings[i], s::run_and_write(cloud, settings[i].options, &ref, quality,
-                                                      opts.output_dir / "runs" / settings[i].name, image_size)});
-      } catch (const std::runtime_error& e) {
-        // A reference library that fails is a result too (PCL's Poisson is known to): report it.
-        std::cerr << "vc3d-surface-experiment: " << settings[i].name << " failed: " << e.what() << "\n";
-        Row failed{settings[i], {}};
-        failed.out.metrics = {{"method", settings[i].name}, {"error", e.what()}};
-        rows.push_back(failed);
-      }
-    }
-
-    // Table (Markdown and CSV) and results.json.
-    std::ostringstream md, csv;
-    md << "| setting | method | degree | resolution | voxel size | support h | triangles | time (s) | "
-          "Chamfer | Chamfer / diag | Hausdorff | F-score@1% | normal consistency | signed offset |\n"
-       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    csv << "setting,method,degree,resolution,voxel_size,support_radius,triangles,time_s,chamfer,"
-           "chamfer_rel,hausdorff,fscore,normal_consistency,signed_offset\n";
-    nlohmann::json results = nlohmann::json::array();
-    for (const Row& r : rows) {
-      const auto& o = r.setting.options;
-      const bool mls = o.method == g::SurfaceMethod::mls;
-      nlohmann::json j = r.out.metrics;
-      j["setting"] = r.setting.name;
-      results.push_back(j);
-      if (!r.out.quality) {
-        md << "| " << r.setting.name << " | " << g::to_string(o.method) << " | failed: "
-           << r.out.metrics.value("error", "") << " |||||||||||\n";
-        continue;
-      }
-      const auto& q = *r.out.quality;
-      const auto& rec = r.out.reconstruction;
-      const std::string deg = mls ? std::to_string(o.mls.degree) : "-";
-      const std::string res = mls ? std::to_string(o.resolution) : "-";
-      const std::string vox = mls ? fmt(rec.grid.voxel_size) : "-";
-      const std::string h = mls && rec.mls_stats.radius > 0 ? fmt(rec.mls_stats.radius) : "-";
-      md << "| " << r.setting.name << " | " << g::to_string(o.method) << (mls ? "/" + g::to_string(o.mesher) : "")
-         << " | " << deg << " | " << res << " | " << vox << " | " << h << " | " << rec.mesh.faces.rows() << " | "
-         << fmt(rec.total_seconds, "%.2f") << " | " << fmt(q.chamfer) << " | " << fmt(q.chamfer_rel) << " | "
-         << fmt(q.hausdorff) << " | " << fmt(q.fscore, "%.4f") << " | " << fmt(q.normal_consistency, "%.4f") << " | "
-         << fmt(q.signed_offset, "%.3g") << " |\n";
-      csv << r.setting.name << "," << g::to_string(o.method) << "," << deg << "," << res << "," << vox << "," << h << ","
-          << rec.mesh.faces.rows() << "," << rec.total_seconds << "," << q.chamfer << "," << q.chamfer_rel << ","
-          << q.hausdorff << "," << q.fscore << "," << q.normal_consistency << "," << q.signed_offset << "\n";
-    }
-    vc3d::write_text_atomically(opts.output_dir / "table.md", md.str());
-    vc3d::write_text_atomically(opts.output_dir / "table.csv", csv.str());
-    s::write_json(opts.output_dir / "results.json", results);
-
-    // Side-by-side picture: degrees 0, 1, 2 and the first reference, constraints underneath.
-    auto find = [&](const std::string& name) -> const Row* {
-      for (const Row& r : rows)
-        if (r.setting.name == name && r.out.quality) return &r;
-      return nullptr;
-    };
-    const s::View view = s::frame(cloud.points, image_size);
-    std::vector<cv::Mat> tiles;
-    for (const std::string name : {"mls-d0", "mls-d1", "mls-d2", "cgal-poisson"}) {
-      cv::Mat tile;
-      if (const Row* r = find(name)) {
-        tile = s::render_mesh(r->out.reconstruction.mesh, view);
-        s::label(tile, name + "  Chamfer " + fmt(r->out.quality->chamfer, "%.3g"));
-      } else {
-        tile = cv::Mat(image_size, image_size, CV_8UC3, cv::Scalar(255, 255, 255));
-        s::label(tile, name + " failed");
-      }
-      tiles.push_back(tile);
-    }
-    cv::Mat top, side;
-    cv::hconcat(tiles, top);
-    if (const Row* r = find("mls-d1")) {
-      std::vector<cv::Mat> bottom;
-      for (double az : {20.0, 110.0, 200.0, 290.0}) {
-        s::View v = view;
-        v.azimuth_deg = az;
-        cv::Mat t = s::render_values(r->out.reconstruction.constraints.points, r->out.reconstruction.constraints.values, v);
-        s::label(t, "constraints, azimuth " + fmt(az, "%.0f"));
-        bottom.push_back(t);
-      }
-      cv::Mat row2;
-      cv::hconcat(bottom, row2);
-      cv::vconcat(top, row2, side);
-    } else {
-      side = top;
-    }
-    s::write_png(opts.output_dir / "side_by_side.png", side);
-
-    // Speed against error.
-    std::vector<s::PlotPoint> pts;
-    for (const Row& r : rows)
-      if (r.out.quality)
-        pts.push_back({r.out.reconstruction.total_seconds, r.out.quality->chamfer_rel * 1e3, r.setting.name, r.setting.group});
-    s::write_png(opts.output_dir / "speed_vs_error.png",
-                 s::scatter_plot(pts, "end-to-end time (s, log scale)", "Chamfer / bbox diagonal (x 1e-3)",
-                                 "Speed against error: one point per method and setting", true));
-
-    // Answers, from the measured numbers.
-    std::ostringstream ans;
-    const Row *d0 = find("mls-d0"), *d1 = find("mls-d1"), *d2 = find("mls-d2"), *cp = find("cgal-poisson");
-    ans << "# Surface reconstruction: answers from this run\n\n"
-        << "Input: " << in << " (" << cloud.points.rows() << " points); reference: " << reference
-        << ". Numbers: `table.md` (Chamfer = symmetric mean point-to-surface distance, "
-        << quality.samples << " samples per mesh).\n\n";
-    if (d0 && d1) {
-      const double c0 = d0->out.quality->chamfer, c1 = d1->out.quality->chamfer;
-      const double s0 = d0->out.quality->signed_offset, s1 = d1->out.quality->signed_offset;
-      ans << "## f0 against f1\n\n"
-          << "At resolution " << base.resolution << " (voxel " << fmt(d1->out.reconstruction.grid.voxel_size)
-          << ", support h = " << fmt(d1->out.reconstruction.mls_stats.radius) << "), f0 (degree 0) has Chamfer "
-          << fmt(c0) << " and f1 (degree 1) " << fmt(c1) << ": f1 is "
-          << (c1 < c0 ? "closer to the scan by " : "farther from the scan by ") << fmt(100 * std::abs(c0 - c1) / c0, "%.1f")
-          << "%. Their mean signed offsets from the scan are " << fmt(s0) << " (f0) and " << fmt(s1)
-          << " (f1; positive = outside). "
-          << "f0 is a weighted average of the constraint values (Shepard): it cannot represent a slope, so inside "
-             "the support it blends the +eps and -eps layers by their weights; on a convex part the inner (-eps) layer "
-             "lies closer to a surface point than the outer one, gets more weight, and pushes the zero set outwards "
-             "(inwards on a concave part); "
-             "f1 fits a plane per point (it reproduces any linear field exactly), so its error is the plane's "
-             "misfit to a curved surface, which pulls the zero set towards the centre of curvature. Both errors grow "
-             "like curvature x h^2 and, as the signs above show"
-          << ((s0 > 0) != (s1 > 0) ? " (opposite here)" : "") << ", they act in different directions; "
-          << "the sweep rows show how f1's error depends on the support";
-      const Row *r3 = find("mls-d1-r3s"), *r8 = find("mls-d1-r8s");
-      if (r3 && r8)
-        ans << " (Chamfer " << fmt(r3->out.quality->chamfer) << " at h = " << fmt(r3->out.reconstruction.mls_stats.radius)
-            << ", " << fmt(r8->out.quality->chamfer) << " at h = " << fmt(r8->out.reconstruction.mls_stats.radius) << ")";
-      ans << ". ";
-      if (c1 < c0)
-        ans << "Here f1's plane fit wins.\n\n";
-      else if (r3 && r3->out.quality->chamfer < c0)
-        ans << "On this scan, at the default support, f0's error is the smaller one; with the smaller support of "
-               "mls-d1-r3s f1 beats f0.\n\n";
-      else
-        ans << "On this scan f0's error is the smaller one at every support tried.\n\n";
-    }
-    if (d1 && d2) {
-      const double c1 = d1->out.quality->chamfer, c2 = d2->out.quality->chamfer;
-      const double t1 = d1->out.reconstruction.total_seconds, t2 = d2->out.reconstruction.total_seconds;
-      const Row* d2wide = find("mls-d2-r8s");
-      ans << "## Does f2 do better?\n\n"
-          << (c2 < c1 ? "Yes, on this input: " : "No, not on this input: ") << "f2 has Chamfer " << fmt(c2) << " against f1's "
-          << fmt(c1) << " (" << (c2 < c1 ? "-" : "+") << fmt(100 * std::abs(c2 - c1) / c1, "%.1f") << "%), signed offset "
-          << fmt(d2->out.quality->signed_offset) << " against " << fmt(d1->out.quality->signed_offset) << ", Hausdorff "
-          << fmt(d2->out.quality->hausdorff) << " against " << fmt(d1->out.quality->hausdorff) << ", and costs "
-          << fmt(t2 / t1, "%.2f") << "x f1's time (" << fmt(t2, "%.2f") << " s against " << fmt(t1, "%.2f")
-          << " s). Why: the 10-term basis also represents curvature inside the support, which removes the "
-             "curvature x h^2 bias that f0 and f1 share. Why not always: it needs at least 20 well-spread "
-             "constraints per vertex (vertices given the outside value: "
-          << d2->out.reconstruction.mls_stats.outside_vertices << " for f2 against " << d1->out.reconstruction.mls_stats.outside_vertices
-          << " for f1), its system is ill-conditioned where the neighbours are nearly coplanar (a ridge keeps it finite), "
-             "and a quadratic extrapolates badly where the data are one-sided: at the band's edge, across the scan's "
-             "holes and at thin parts";
-      ans << ".";
-      const Row* noridge = find("mls-d2-r8s-ridge1e-6");
-      auto describe = [&](const Row* r) {
-        const bool broken = r->out.quality->chamfer > 2 * c2 ||
-                            r->out.reconstruction.mesh.faces.rows() > 1.5 * d2->out.reconstruction.mesh.faces.rows();
-        ans << r->setting.name << ": Chamfer " << fmt(r->out.quality->chamfer) << ", F-score "
-            << fmt(r->out.quality->fscore, "%.3f") << ", " << r->out.reconstruction.mesh.faces.rows() << " triangles"
-            << (broken ? " (spurious sheets: the fit breaks down)" : " (stable)");
-      };
-      if (d2wide && noridge) {
-        ans << " With a wide support and the default ridge (1e-3), ";
-        describe(d2wide);
-        ans << "; with the same support and a ridge of 1e-6, ";
-        describe(noridge);
-        ans << ".";
-      }
-      ans << "\n\n";
-    }
-    if (d1 && cp) {
-      ans << "## Against CGAL's Poisson\n\n"
-          << "f1: " << fmt(d1->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer " << fmt(d1->out.quality->chamfer)
-          << "; CGAL Poisson: " << fmt(cp->out.reconstruction.total_seconds, "%.2f") << " s, Chamfer "
-          << fmt(cp->out.quality->chamfer) << ".\n";
-    }
-    vc3d::write_text_atomically(opts.output_dir / "answers.md", ans.str());
+    const std::vector<Row> rows = run_settings(make_settings(base, quick), cloud, ref, quality, opts.output_dir, image_size);
+    write_tables(opts.output_dir, rows);
+    write_pictures(opts.output_dir, cloud, rows, image_size);
+    vc3d::write_text_atomically(opts.output_dir / "answers.md", answers(rows, in, cloud, reference, base, quality));
     std::cerr << "vc3d-surface-experiment: " << rows.size() << " runs -> " << opts.output_dir.string() << "\n";
     return 0;
   });

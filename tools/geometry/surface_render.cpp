@@ -6,10 +6,11 @@
 #include <stdexcept>
 
 #include <Eigen/Geometry>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "vc3d/common/atomic_file.h"
+#include "vc3d/rendering/camera.h"
+#include "vc3d/rendering/image_io.h"
+#include "vc3d/rendering/point_splat.h"
 
 namespace vc3d::tools::surface {
 namespace {
@@ -100,36 +101,52 @@ cv::Mat render_mesh(const geometry::TriangleMesh& mesh, const View& view) {
 }
 
 cv::Mat render_values(const geometry::Points& points, const Eigen::VectorXd& values, const View& view) {
+  // rendering::splat_points from a distant camera (a 20x narrower angle than 'frame's sphere
+  // needs: nearly orthographic, like render_mesh).
   const Camera cam = camera(view);
-  cv::Mat image(view.size, view.size, CV_8UC3, cv::Scalar(255, 255, 255));
-  std::vector<double> depth(std::size_t(view.size) * view.size, -std::numeric_limits<double>::infinity());
+  const double distance = 20 * std::max(view.radius, 1e-12);
+  const Eigen::Vector3d eye = view.centre + distance * cam.R.row(2).transpose();
+  const rendering::PerspectiveCamera splat_camera =
+      rendering::look_at({eye.x(), eye.y(), eye.z()}, {view.centre.x(), view.centre.y(), view.centre.z()}, {0, 1, 0},
+                         0.92 * distance / std::max(view.radius, 1e-12), {view.size, view.size});
   const double scale = std::max(values.size() ? values.cwiseAbs().maxCoeff() : 0.0, 1e-300);
-  const int r = view.size >= 512 ? 1 : 0;
+  torch::Tensor xyz = torch::empty({points.rows(), 3}, torch::kDouble);
+  torch::Tensor rgb = torch::empty({points.rows(), 3}, torch::kDouble);
+  auto p = xyz.accessor<double, 2>();
+  auto c = rgb.accessor<double, 2>();
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    const Eigen::Vector3d p = cam.project(points.row(i).transpose());
-    const Eigen::Vector3d c = diverging_colour(values(i) / scale);
-    const cv::Vec3b bgr(uchar(255 * c.z()), uchar(255 * c.y()), uchar(255 * c.x()));
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
-        const int x = int(p.x()) + dx, y = int(p.y()) + dy;
-        if (x < 0 || y < 0 || x >= view.size || y >= view.size) continue;
-        double& d = depth[std::size_t(y) * view.size + x];
-        if (p.z() <= d) continue;
-        d = p.z();
-        image.at<cv::Vec3b>(y, x) = bgr;
-      }
+    const Eigen::Vector3d colour = diverging_colour(values(i) / scale);
+    for (int k = 0; k < 3; ++k) {
+      p[i][k] = points(i, k);
+      c[i][k] = colour(k);
+    }
   }
-  return image;
+  rendering::PointSplatOptions options;
+  options.radius = (view.size >= 512 ? 3.0 : 2.0) / std::max(view.size - 1, 1);  // 1.5 or 1 pixel
+  options.points_per_pixel = 4;
+  options.background = {1, 1, 1};
+  return to_mat(rendering::splat_points(xyz, rgb, splat_camera, options));
 }
 
 void label(cv::Mat& image, const std::string& text) {
   cv::putText(image, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
 }
 
+cv::Mat to_mat(const torch::Tensor& image) {
+  const torch::Tensor bytes = (image.to(torch::kDouble).clamp(0, 1) * 255).round().to(torch::kUInt8).contiguous();
+  cv::Mat rgb(static_cast<int>(bytes.size(0)), static_cast<int>(bytes.size(1)), CV_8UC3, bytes.data_ptr<std::uint8_t>());
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);  // a copy: `bytes` dies here
+  return bgr;
+}
+
 void write_png(const std::filesystem::path& path, const cv::Mat& image) {
-  write_atomically(path, [&](const std::filesystem::path& tmp) {
-    if (!cv::imwrite(tmp.string(), image)) throw std::runtime_error("cannot write PNG " + path.string());
-  });
+  if (image.empty() || image.type() != CV_8UC3)
+    throw std::invalid_argument("write_png: expected a non-empty 8-bit BGR image for " + path.string());
+  cv::Mat rgb;
+  cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB);
+  const torch::Tensor bytes = torch::from_blob(rgb.data, {rgb.rows, rgb.cols, 3}, torch::kUInt8);
+  rendering::write_png(path, bytes.to(torch::kFloat) / 255);  // rounds back to the same bytes
 }
 
 cv::Mat scatter_plot(const std::vector<PlotPoint>& pts, const std::string& x_title,

@@ -1,14 +1,15 @@
 #pragma once
-// Small software renderer for the surface tools' pictures (no display or GPU needed): z-buffered
-// triangles with two-sided Lambert shading, and depth-tested point splats, orthographic view,
-// written into OpenCV images. Written here because VTK's offscreen rendering needs an OpenGL
-// context, which a headless CI machine does not have.
+// Pictures of the surface tools (no display or GPU needed): z-buffered triangles with two-sided
+// Lambert shading (orthographic view; written here because VTK's offscreen rendering needs an
+// OpenGL context, which a headless CI machine does not have), point clouds through
+// rendering::splat_points, written with rendering::write_png; OpenCV images for labels and plots.
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <torch/types.h>
 
 #include "vc3d/geometry/types.h"
 
@@ -40,7 +41,11 @@ Eigen::Vector3d diverging_colour(double t);
 /// Draws `text` at the top-left corner.
 void label(cv::Mat& image, const std::string& text);
 
-/// Writes a PNG atomically; throws std::runtime_error on failure.
+/// An 8-bit BGR image of a float (H, W, 3) RGB image in [0, 1] (clamped, rounded).
+cv::Mat to_mat(const torch::Tensor& image);
+
+/// Writes an 8-bit BGR image as a PNG with rendering::write_png (atomic); throws
+/// std::invalid_argument for another image type, std::runtime_error on failure.
 void write_png(const std::filesystem::path& path, const cv::Mat& image);
 
 /// A scatter plot (x log-scaled when log_x) with labelled points, axes and titles.
