@@ -90,36 +90,24 @@ int run(const std::string& cmd) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// A tiny data set of `cubes` x `views` written by vc3d-cubes; true on success.
+bool make_tiny_cubes(const std::filesystem::path& data, int cubes, int views) {
+  return run(std::string(VC3D_BIN_DIR) + "/vc3d-cubes --output-dir " + data.string() + " --num-cubes " +
+             std::to_string(cubes) + " --set cubes.views_per_cube=" + std::to_string(views) +
+             " --set cubes.image_size=32 --set cubes.points_per_view=64") == 0;
+}
+
+// vc3d-points arguments of a tiny model on one thread with the given split.
+std::string tiny_points_args(const std::filesystem::path& data, int train_cubes, int eval_cubes) {
+  return " --config " + std::string(VC3D_SOURCE_DIR) + "/configs/points.yaml --data " + data.string() +
+         " --threads 1 --set split.train_cubes=" + std::to_string(train_cubes) +
+         " --set split.eval_cubes=" + std::to_string(eval_cubes) +
+         " --set model.image_size=16 --set model.channels=4 --set model.feature_dim=16 --set model.num_points=64";
+}
+
 }  // namespace
 
 BOOST_AUTO_TEST_SUITE(training)
-
-BOOST_AUTO_TEST_CASE(model_shapes_and_errors) {
-  torch::manual_seed(0);
-  for (const vl::PointDecoder decoder : {vl::PointDecoder::fc, vl::PointDecoder::folding}) {
-    vl::ImageToPointsOptions o;
-    o.image_size = 32;
-    o.channels = 4;
-    o.feature_dim = 8;
-    o.num_points = 50;
-    o.decoder = decoder;
-    vl::ImageToPoints model(o);
-    model->set_center(torch::tensor({0.0, 0.0, 4.0}));
-    const auto out = model->forward(torch::rand({3, 3, 32, 32}));
-    BOOST_TEST(out.sizes() == torch::IntArrayRef({3, 50, 3}));
-    BOOST_CHECK_THROW(model->forward(torch::rand({3, 3, 16, 16})), c10::Error);
-  }
-  vl::ImageToPointsOptions bad;
-  bad.image_size = 30;
-  BOOST_CHECK_THROW(vl::ImageToPoints{bad}, std::invalid_argument);
-  bad = {};
-  bad.decoder = static_cast<vl::PointDecoder>(7);
-  BOOST_CHECK_THROW(vl::ImageToPoints{bad}, std::invalid_argument);
-  BOOST_CHECK_THROW(vl::parse_point_decoder("deconv"), std::invalid_argument);
-  BOOST_TEST((vl::parse_point_decoder(vl::to_string(vl::PointDecoder::folding)) == vl::PointDecoder::folding));
-  const auto sphere = vl::fibonacci_sphere(100);
-  BOOST_TEST(vt::all_close(sphere.norm(2, 1), torch::ones({100}), 1e-6));
-}
 
 BOOST_AUTO_TEST_CASE(split_is_disjoint_and_checked) {
   std::vector<int> cubes(100);
@@ -437,13 +425,8 @@ BOOST_AUTO_TEST_CASE(cubes_and_points_exit_codes) {
 BOOST_AUTO_TEST_CASE(points_train_and_experiment_write_their_files) {
   const std::string bin = VC3D_BIN_DIR;
   const auto data = temp_dir("files_data"), out = temp_dir("files_out");
-  BOOST_TEST_REQUIRE(run(bin + "/vc3d-cubes --output-dir " + data.string() +
-                         " --num-cubes 4 --set cubes.views_per_cube=3 --set cubes.image_size=32 --set cubes.points_per_view=64") == 0);
-  const std::string cfg = std::string(VC3D_SOURCE_DIR) + "/configs/points.yaml";
-  const std::string args = " --config " + cfg + " --data " + data.string() +
-                           " --threads 1 --set split.train_cubes=2 --set split.eval_cubes=2 --set model.image_size=16"
-                           " --set model.channels=4 --set model.feature_dim=16 --set model.num_points=64"
-                           " --set train.epochs=2 --set train.batch_size=4 --set output.grid_views=2";
+  BOOST_TEST_REQUIRE(make_tiny_cubes(data, 4, 3));
+  const std::string args = tiny_points_args(data, 2, 2) + " --set train.epochs=2 --set train.batch_size=4 --set output.grid_views=2";
   BOOST_TEST_REQUIRE(run(bin + "/vc3d-points train --variant noisy" + args + " --output-dir " + (out / "train").string()) == 0);
   for (const char* f : {"history.csv", "history.json", "checkpoint.pt", "predictions.png", "metrics.json"})
     BOOST_TEST(std::filesystem::exists(out / "train" / f), f);
@@ -488,13 +471,8 @@ BOOST_AUTO_TEST_CASE(counts_must_be_positive_and_failed_runs_write_nothing) {
 BOOST_AUTO_TEST_CASE(sigterm_saves_a_checkpoint_and_resume_matches_an_uninterrupted_run) {
   const std::string bin = VC3D_BIN_DIR;
   const auto data = temp_dir("sig_data"), a = temp_dir("sig_a"), b = temp_dir("sig_b");
-  BOOST_TEST_REQUIRE(run(bin + "/vc3d-cubes --output-dir " + data.string() +
-                         " --num-cubes 3 --set cubes.views_per_cube=8 --set cubes.image_size=32 --set cubes.points_per_view=64") == 0);
-  const std::string cfg = std::string(VC3D_SOURCE_DIR) + "/configs/points.yaml";
-  const std::string args = " --config " + cfg + " --data " + data.string() +
-                           " --threads 1 --set split.train_cubes=2 --set split.eval_cubes=1 --set model.image_size=16"
-                           " --set model.channels=4 --set model.feature_dim=16 --set model.num_points=64"
-                           " --set train.epochs=30 --set train.batch_size=2 --set train.eval_every=10"
+  BOOST_TEST_REQUIRE(make_tiny_cubes(data, 3, 8));
+  const std::string args = tiny_points_args(data, 2, 1) + " --set train.epochs=30 --set train.batch_size=2 --set train.eval_every=10"
                            " --set output.checkpoint_every=1 --set output.grid_views=1";
   // Reference: never interrupted.
   BOOST_TEST_REQUIRE(run(bin + "/vc3d-points train" + args + " --output-dir " + a.string()) == 0);

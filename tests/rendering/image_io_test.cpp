@@ -36,6 +36,10 @@ BOOST_AUTO_TEST_CASE(png_round_trip_within_half_a_level) {
   red.select(2, 0).fill_(1.0);
   vr::write_png(scratch("red.png"), red);
   BOOST_TEST(all_close(vr::read_image(scratch("red.png")), red, 0.0));
+  // 8-bit images given as level / 255 in float are stored exactly (the tools write bytes so).
+  const auto levels = torch::arange(256, torch::kFloat).reshape({16, 16, 1}).expand({16, 16, 3}).contiguous();
+  vr::write_png(scratch("levels.png"), levels / 255);
+  BOOST_TEST(torch::equal((vr::read_image(scratch("levels.png")) * 255).round(), levels));
   // Values outside [0, 1] are clamped; (H, W) writes grey.
   vr::write_png(scratch("grey.png"), torch::tensor({{-1.0f, 2.0f}}));
   BOOST_TEST(all_close(vr::read_image(scratch("grey.png")), torch::tensor({{{0.0f}, {1.0f}}}), 0.0));
