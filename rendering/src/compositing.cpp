@@ -33,19 +33,26 @@ scalar_t optical_depth(scalar_t delta, scalar_t sigma) {
   return delta > 0 ? sigma * delta : scalar_t(0);
 }
 
-// The same formula, one pass per ray: the exclusive sum of optical depths is accumulated in
-// double and never formed by subtraction, so T_i stays accurate after a huge tau; no (R, S)
-// temporaries are made.
+// Where the samples of each ray lie: [offsets[r], offsets[r + 1]) (the dense (..., S) layout is
+// offsets = S * arange(R + 1)); `initial` (R) optical depths before each ray's first sample, or
+// null for 0.
+struct RayLayout {
+  const std::int64_t* offsets;
+  const double* initial;
+  std::int64_t begin(std::int64_t r) const { return offsets[r]; }
+  std::int64_t end(std::int64_t r) const { return offsets[r + 1]; }
+  double depth0(std::int64_t r) const { return initial ? initial[r] : 0.0; }
+};
+
+// One pass per ray: the exclusive sum of optical depths is accumulated in double and never
+// formed by subtraction, so T_i stays accurate after a huge tau; no per-sample temporaries.
 template <typename scalar_t>
-void weights_forward_kernel(const scalar_t* deltas, const scalar_t* sigmas, scalar_t* weights,
-                            std::int64_t rays, std::int64_t S) {
-  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t begin, std::int64_t end) {
-    for (std::int64_t r = begin; r < end; ++r) {
-      const scalar_t* d = deltas + r * S;
-      const scalar_t* s = sigmas + r * S;
-      scalar_t* w = weights + r * S;
-      double depth = 0.0;  // sum_{j<i} tau_j
-      for (std::int64_t i = 0; i < S; ++i) {
+void weights_forward_kernel(const scalar_t* d, const scalar_t* s, scalar_t* w, std::int64_t rays,
+                            const RayLayout& layout) {
+  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t first, std::int64_t last) {
+    for (std::int64_t r = first; r < last; ++r) {
+      double depth = layout.depth0(r);  // sum_{j<i} tau_j
+      for (std::int64_t i = layout.begin(r); i < layout.end(r); ++i) {
         const scalar_t tau = optical_depth(d[i], s[i]);
         w[i] = std::exp(static_cast<scalar_t>(-depth)) * -std::expm1(-tau);
         depth += tau;
@@ -59,27 +66,22 @@ void weights_forward_kernel(const scalar_t* deltas, const scalar_t* sigmas, scal
 // one reverse pass over the saved weights); then dtau/dsigma = delta and dtau/ddelta = sigma
 // where delta > 0, else 0. The sums run in double, the exponentials in scalar_t.
 template <typename scalar_t>
-void weights_backward_kernel(const scalar_t* deltas, const scalar_t* sigmas,
-                             const scalar_t* weights, const scalar_t* grad_w,
-                             scalar_t* grad_deltas, scalar_t* grad_sigmas, std::int64_t rays,
-                             std::int64_t S) {
-  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t begin, std::int64_t end) {
-    std::vector<scalar_t> t_next(static_cast<std::size_t>(S));  // T_{k+1}
-    for (std::int64_t r = begin; r < end; ++r) {
-      const scalar_t* d = deltas + r * S;
-      const scalar_t* s = sigmas + r * S;
-      const scalar_t* w = weights + r * S;
-      const scalar_t* g = grad_w + r * S;
-      scalar_t* gd = grad_deltas ? grad_deltas + r * S : nullptr;
-      scalar_t* gs = grad_sigmas ? grad_sigmas + r * S : nullptr;
-      double depth = 0.0;
-      for (std::int64_t i = 0; i < S; ++i) {
+void weights_backward_kernel(const scalar_t* d, const scalar_t* s, const scalar_t* w,
+                             const scalar_t* g, scalar_t* gd, scalar_t* gs, std::int64_t rays,
+                             const RayLayout& layout) {
+  at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t first, std::int64_t last) {
+    std::vector<scalar_t> t_next;  // T_{k+1}
+    for (std::int64_t r = first; r < last; ++r) {
+      const std::int64_t b = layout.begin(r), e = layout.end(r);
+      t_next.resize(static_cast<std::size_t>(e - b));
+      double depth = layout.depth0(r);
+      for (std::int64_t i = b; i < e; ++i) {
         depth += optical_depth(d[i], s[i]);
-        t_next[i] = std::exp(static_cast<scalar_t>(-depth));
+        t_next[i - b] = std::exp(static_cast<scalar_t>(-depth));
       }
       double suffix = 0.0;  // sum_{i>k} g_i w_i
-      for (std::int64_t k = S - 1; k >= 0; --k) {
-        const scalar_t grad_tau = static_cast<scalar_t>(g[k] * t_next[k] - suffix);
+      for (std::int64_t k = e - 1; k >= b; --k) {
+        const scalar_t grad_tau = static_cast<scalar_t>(g[k] * t_next[k - b] - suffix);
         suffix += static_cast<double>(g[k]) * w[k];
         const bool open = d[k] > 0;
         if (gs) gs[k] = open ? grad_tau * d[k] : scalar_t(0);
@@ -89,42 +91,47 @@ void weights_backward_kernel(const scalar_t* deltas, const scalar_t* sigmas,
   });
 }
 
-// First derivatives only: the backward is a loop, not a graph of torch ops.
+// The one compositing op over samples packed ray by ray (offsets (R + 1) int64; initial (R)
+// float64 optical depths, or empty for none). First derivatives only: the backward is a loop,
+// not a graph of torch ops. No gradient flows into offsets or the initial optical depths.
 class WeightsFunction : public torch::autograd::Function<WeightsFunction> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& deltas,
-                               const torch::Tensor& densities) {
-    const auto d = deltas.contiguous();
-    const auto s = densities.contiguous();
+                               const torch::Tensor& densities, const torch::Tensor& offsets,
+                               const torch::Tensor& initial) {
+    const auto d = deltas.contiguous(), s = densities.contiguous();
     auto w = torch::empty_like(d);
-    const std::int64_t S = d.size(-1);
+    ctx->save_for_backward({d, s, w, offsets, initial});
     AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "compute_weights_forward", [&] {
       weights_forward_kernel<scalar_t>(d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(),
-                                       w.data_ptr<scalar_t>(), d.numel() / S, S);
+                                       w.data_ptr<scalar_t>(), offsets.size(0) - 1,
+                                       layout(offsets, initial));
     });
-    ctx->save_for_backward({d, s, w});
     return w;
   }
 
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                torch::autograd::tensor_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const torch::Tensor& d = saved[0];
-    const torch::Tensor& s = saved[1];
-    const torch::Tensor& w = saved[2];
+    const torch::Tensor &d = saved[0], &s = saved[1], &w = saved[2];
     const torch::Tensor g = grads[0].contiguous();
     const bool want_d = ctx->needs_input_grad(0), want_s = ctx->needs_input_grad(1);
     torch::Tensor grad_d = want_d ? torch::empty_like(d) : torch::Tensor();
     torch::Tensor grad_s = want_s ? torch::empty_like(s) : torch::Tensor();
-    const std::int64_t S = d.size(-1);
     AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "compute_weights_backward", [&] {
-      weights_backward_kernel<scalar_t>(d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(),
-                                        w.data_ptr<scalar_t>(), g.data_ptr<scalar_t>(),
-                                        want_d ? grad_d.data_ptr<scalar_t>() : nullptr,
-                                        want_s ? grad_s.data_ptr<scalar_t>() : nullptr,
-                                        d.numel() / S, S);
+      weights_backward_kernel<scalar_t>(
+          d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(), w.data_ptr<scalar_t>(),
+          g.data_ptr<scalar_t>(), want_d ? grad_d.data_ptr<scalar_t>() : nullptr,
+          want_s ? grad_s.data_ptr<scalar_t>() : nullptr, saved[3].size(0) - 1,
+          layout(saved[3], saved[4]));
     });
-    return {grad_d, grad_s};
+    return {grad_d, grad_s, torch::Tensor(), torch::Tensor()};
+  }
+
+ private:
+  static RayLayout layout(const torch::Tensor& offsets, const torch::Tensor& initial) {
+    return {offsets.data_ptr<std::int64_t>(),
+            initial.numel() > 0 ? initial.data_ptr<double>() : nullptr};
   }
 };
 
@@ -148,7 +155,44 @@ torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& 
     return weights_from_torch_ops(deltas, densities);
   TORCH_CHECK(fused_ok, "compute_weights: the fused backend needs float32 or float64 CPU "
               "tensors, got ", dtype, " on ", deltas.device());
-  return WeightsFunction::apply(deltas.to(dtype), densities.to(dtype));
+  const std::int64_t S = deltas.size(-1);
+  const auto offsets = torch::arange(deltas.numel() / S + 1, torch::kLong) * S;
+  const auto shape = deltas.sizes().vec();
+  return WeightsFunction::apply(deltas.to(dtype).reshape({-1}), densities.to(dtype).reshape({-1}),
+                                offsets, torch::empty({0}, torch::kDouble))
+      .view(shape);
+}
+
+torch::Tensor compute_weights_packed(const torch::Tensor& deltas, const torch::Tensor& densities,
+                                     const torch::Tensor& offsets,
+                                     const torch::Tensor& initial_optical_depth) {
+  TORCH_CHECK(deltas.defined() && densities.defined() && offsets.defined(),
+              "compute_weights_packed: undefined input");
+  TORCH_CHECK(deltas.dim() == 1 && densities.sizes() == deltas.sizes(),
+              "compute_weights_packed: deltas ", deltas.sizes(), " and densities ",
+              densities.sizes(), " must both be (M)");
+  TORCH_CHECK(deltas.is_floating_point() && densities.is_floating_point() &&
+                  deltas.device().is_cpu() && densities.device().is_cpu(),
+              "compute_weights_packed: deltas and densities must be floating-point CPU tensors");
+  TORCH_CHECK(offsets.dim() == 1 && offsets.size(0) >= 1 && offsets.scalar_type() == torch::kLong,
+              "compute_weights_packed: offsets must be (R + 1) int64, got ", offsets.sizes(), " ",
+              offsets.scalar_type());
+  const std::int64_t R = offsets.size(0) - 1;
+  const auto off = offsets.contiguous();
+  TORCH_CHECK(off[0].item<std::int64_t>() == 0 && off[R].item<std::int64_t>() == deltas.size(0) &&
+                  (R == 0 || (off.narrow(0, 1, R) >= off.narrow(0, 0, R)).all().item<bool>()),
+              "compute_weights_packed: offsets must rise from 0 to M = ", deltas.size(0));
+  TORCH_CHECK(!initial_optical_depth.defined() ||
+                  (initial_optical_depth.dim() == 1 && initial_optical_depth.size(0) == R),
+              "compute_weights_packed: initial_optical_depth must be (", R, ")");
+  const auto dtype = torch::promote_types(deltas.scalar_type(), densities.scalar_type());
+  TORCH_CHECK(dtype == torch::kFloat || dtype == torch::kDouble,
+              "compute_weights_packed: float32 or float64 inputs expected, got ", dtype);
+  const torch::Tensor initial =
+      initial_optical_depth.defined()
+          ? initial_optical_depth.detach().to(torch::kDouble).contiguous()
+          : torch::empty({0}, torch::kDouble);
+  return WeightsFunction::apply(deltas.to(dtype), densities.to(dtype), off, initial);
 }
 
 torch::Tensor aggregate(const torch::Tensor& weights, const torch::Tensor& values) {

@@ -1,10 +1,12 @@
-// Inverse-CDF sampling, packed marching and packed compositing against slow references.
+// Inverse-CDF sampling, packed marching and packed compositing against slow references; dense
+// and packed compositing of the same samples agree on values and gradients.
 #include <cmath>
 #include <vector>
 
 #include <boost/test/unit_test.hpp>
 
 #include "compare_tensor.h"
+#include "vc3d/rendering/compositing.h"
 #include "vc3d/rendering/nerf/inverse_cdf.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
@@ -131,6 +133,38 @@ BOOST_AUTO_TEST_CASE(compositing_matches_per_ray_loop_and_gradients) {
   const auto cb = rn::composite_packed(sigma.narrow(0, 2, 2), rgb.narrow(0, 2, 2), b, torch::Tensor(),
                                        ca.optical_depth);
   BOOST_TEST(all_close(ca.rgb[0] + cb.rgb[0] + (1 - ca.opacity[0] - cb.opacity[0]) * bg, expected[0], 1e-6));
+}
+
+// The dense renderer's compositing (compute_weights over (R, S) with deltas_from_lengths, then
+// aggregate) and the packed one (composite_packed over pack_dense of the same intervals) give the
+// same colour, opacity and gradients in sigma and rgb. Lengths are multiples of 1/8 (exact in
+// float32, where packed samples keep their t).
+BOOST_AUTO_TEST_CASE(dense_and_packed_rendering_agree_on_values_and_gradients) {
+  torch::manual_seed(8);
+  const int R = 5, S = 9;
+  const auto t = torch::cumsum(torch::randint(1, 5, {R, S}, torch::kDouble), 1) / 8.0 + 2.0;
+  const auto deltas = vc3d::rendering::deltas_from_lengths(t);  // last: 1e10
+  const auto sigma = torch::rand({R, S}, torch::kDouble) * 3.0;
+  const auto rgb = torch::rand({R, S, 3}, torch::kDouble);
+  const auto bg = torch::tensor({0.2, 0.5, 1.0}, torch::kDouble);
+  const rn::PackedSamples packed = rn::pack_dense(t, t + deltas);
+  auto dense_rgb = [&](const torch::Tensor& s, const torch::Tensor& c) {
+    const auto w = vc3d::rendering::compute_weights(deltas, s);
+    return vc3d::rendering::aggregate(w, c) + (1 - w.sum(-1, true)) * bg;
+  };
+  auto packed_rgb = [&](const torch::Tensor& s, const torch::Tensor& c) {
+    return rn::composite_packed(s.reshape({-1}), c.reshape({-1, 3}), packed, bg).rgb;
+  };
+  BOOST_TEST(all_close(packed_rgb(sigma, rgb), dense_rgb(sigma, rgb), 1e-12));
+  const auto probe = torch::randn({R, 3}, torch::kDouble);
+  auto by_sigma = [&](auto f) {
+    return vc3d::testing::autograd_gradient([&](const torch::Tensor& s) { return (f(s, rgb) * probe).sum(); }, sigma);
+  };
+  auto by_rgb = [&](auto f) {
+    return vc3d::testing::autograd_gradient([&](const torch::Tensor& c) { return (f(sigma, c) * probe).sum(); }, rgb);
+  };
+  BOOST_TEST(all_close(by_sigma(packed_rgb), by_sigma(dense_rgb), 1e-12));
+  BOOST_TEST(all_close(by_rgb(packed_rgb), by_rgb(dense_rgb), 1e-12));
 }
 
 BOOST_AUTO_TEST_CASE(bad_options_are_rejected) {

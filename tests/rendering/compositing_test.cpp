@@ -1,6 +1,8 @@
-// compute_weights, aggregate, deltas_from_lengths and transmittance against naive per-sample loops
-// and analytic answers, on values and gradients (finite differences in double), plus hard cases.
+// compute_weights, compute_weights_packed, aggregate, deltas_from_lengths and transmittance
+// against naive per-sample loops and analytic answers, on values and gradients (finite
+// differences in double), plus hard cases (1e10 densities, zero-length segments, empty rays).
 #include <cmath>
+#include <vector>
 
 #include <boost/test/unit_test.hpp>
 #include <torch/types.h>
@@ -40,9 +42,105 @@ torch::Tensor naive_aggregate(const torch::Tensor& w, const torch::Tensor& v) {
   return out;
 }
 
+// The recurrence over packed rays: ray r owns samples [offsets[r], offsets[r + 1]).
+torch::Tensor naive_packed_weights(const torch::Tensor& deltas, const torch::Tensor& densities,
+                                   const std::vector<std::int64_t>& offsets) {
+  std::vector<torch::Tensor> w;
+  for (std::size_t r = 0; r + 1 < offsets.size(); ++r) {
+    torch::Tensor T = torch::ones({}, deltas.options());
+    for (std::int64_t i = offsets[r]; i < offsets[r + 1]; ++i) {
+      const torch::Tensor a = torch::exp(-densities[i] * deltas[i]);
+      w.push_back(T * (1 - a));
+      T = T * a;
+    }
+  }
+  return w.empty() ? torch::zeros({0}, deltas.options()) : torch::stack(w);
+}
+
+torch::Tensor offsets_tensor(const std::vector<std::int64_t>& offsets) {
+  return torch::tensor(offsets, torch::kLong);
+}
+
 }  // namespace
 
 BOOST_AUTO_TEST_SUITE(compositing)
+
+BOOST_AUTO_TEST_CASE(packed_weights_match_naive_loop_float_and_double) {
+  torch::manual_seed(21);
+  const std::vector<std::int64_t> offsets = {0, 5, 5, 12, 13, 20};  // an empty ray, a one-sample ray
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    const auto deltas = torch::rand({20}, dtype) * 0.3;
+    const auto densities = torch::rand({20}, dtype) * 4.0;
+    const auto w = vr::compute_weights_packed(deltas, densities, offsets_tensor(offsets));
+    BOOST_TEST(w.scalar_type() == dtype);
+    const double tol = dtype == torch::kFloat ? 1e-6 : 1e-13;
+    BOOST_TEST(all_close(w, naive_packed_weights(deltas, densities, offsets), tol));
+  }
+}
+
+BOOST_AUTO_TEST_CASE(packed_weights_gradients_match_finite_differences) {
+  torch::manual_seed(22);
+  const auto offsets = offsets_tensor({0, 4, 4, 9});
+  const auto deltas = torch::rand({9}, torch::kDouble) * 0.4 + 0.05;
+  const auto densities = torch::rand({9}, torch::kDouble) * 3.0;
+  const auto probe = torch::randn({9}, torch::kDouble);
+  auto by_sigma = [&](const torch::Tensor& s) {
+    return (vr::compute_weights_packed(deltas, s, offsets) * probe).sum();
+  };
+  auto by_delta = [&](const torch::Tensor& d) {
+    return (vr::compute_weights_packed(d, densities, offsets) * probe).sum();
+  };
+  BOOST_TEST(all_close(autograd_gradient(by_sigma, densities), numerical_gradient(by_sigma, densities), 1e-7));
+  BOOST_TEST(all_close(autograd_gradient(by_delta, deltas), numerical_gradient(by_delta, deltas), 1e-7));
+}
+
+BOOST_AUTO_TEST_CASE(packed_weights_hard_cases_huge_densities_zero_lengths_initial_depth) {
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    // A 1e10 density on a 1e10 last segment, a zero-length segment with a huge density, a zero
+    // density: finite weights and gradients; the zero-length segment weighs exactly 0.
+    const auto deltas = torch::tensor({0.1, 0.0, 0.2, 1e10, 0.1, 0.3}, dtype);
+    const auto sigmas = torch::tensor({2.0, 1e10, 0.0, 1e10, 1e10, 0.5}, dtype).requires_grad_(true);
+    const auto offsets = offsets_tensor({0, 4, 6});
+    const auto w = vr::compute_weights_packed(deltas, sigmas, offsets);
+    BOOST_TEST(torch::isfinite(w).all().item<bool>());
+    BOOST_TEST(w[1].item<double>() == 0.0);
+    BOOST_TEST(w[2].item<double>() == 0.0);
+    BOOST_TEST(std::abs(w.narrow(0, 0, 4).sum().item<double>() - 1.0) < 1e-6);  // opaque end
+    BOOST_TEST(std::abs(w[4].item<double>() - 1.0) < 1e-6);  // the second ray stops at once
+    BOOST_TEST(w[5].item<double>() == 0.0);
+    w.sum().backward();
+    BOOST_TEST(torch::isfinite(sigmas.grad()).all().item<bool>());
+    // An initial optical depth scales the ray's weights by exp(-initial).
+    const auto d = torch::tensor({0.1, 0.2, 0.3}, dtype), s = torch::tensor({1.0, 2.0, 3.0}, dtype);
+    const auto one = offsets_tensor({0, 3});
+    const auto scaled = vr::compute_weights_packed(d, s, one, torch::tensor({0.7}, dtype));
+    BOOST_TEST(all_close(scaled, vr::compute_weights_packed(d, s, one) * std::exp(-0.7), 1e-7));
+  }
+}
+
+BOOST_AUTO_TEST_CASE(dense_weights_are_packed_weights_with_a_fixed_stride) {
+  torch::manual_seed(23);
+  const auto deltas = torch::rand({6, 7}, torch::kDouble) * 0.3;
+  const auto densities = torch::rand({6, 7}, torch::kDouble) * 5.0;
+  const auto offsets = torch::arange(7, torch::kLong) * 7;
+  BOOST_TEST(all_close(vr::compute_weights(deltas, densities).flatten(),
+                       vr::compute_weights_packed(deltas.flatten(), densities.flatten(), offsets), 0.0));
+  const auto probe = torch::randn({6, 7}, torch::kDouble);
+  auto dense = [&](const torch::Tensor& s) { return (vr::compute_weights(deltas, s) * probe).sum(); };
+  auto packed = [&](const torch::Tensor& s) {
+    return (vr::compute_weights_packed(deltas.flatten(), s.flatten(), offsets) * probe.flatten()).sum();
+  };
+  BOOST_TEST(all_close(autograd_gradient(dense, densities), autograd_gradient(packed, densities), 1e-15));
+}
+
+BOOST_AUTO_TEST_CASE(packed_weights_reject_bad_offsets) {
+  const auto d = torch::ones({4}), s = torch::ones({4});
+  BOOST_CHECK_THROW(vr::compute_weights_packed(d, s, offsets_tensor({0, 3})), c10::Error);     // M = 4
+  BOOST_CHECK_THROW(vr::compute_weights_packed(d, s, offsets_tensor({0, 3, 2, 4})), c10::Error);
+  BOOST_CHECK_THROW(vr::compute_weights_packed(d, s, torch::tensor({0, 4}, torch::kInt)), c10::Error);
+  BOOST_CHECK_THROW(vr::compute_weights_packed(d, s.narrow(0, 0, 3), offsets_tensor({0, 4})), c10::Error);
+  BOOST_CHECK_THROW(vr::compute_weights_packed(d, s, offsets_tensor({0, 4}), torch::zeros({2})), c10::Error);
+}
 
 BOOST_AUTO_TEST_CASE(weights_match_naive_loop_float_and_double) {
   torch::manual_seed(11);

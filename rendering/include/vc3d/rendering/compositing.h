@@ -19,13 +19,28 @@ namespace vc3d::rendering {
 ///         double (the inputs' common dtype).
 /// TORCH_CHECKs equal shapes, a floating dtype, one device and at least one axis.
 ///
-/// Backends: Fused (float32/float64 CPU tensors) runs one pass per ray forward and one reverse
-/// pass backward (dL/dtau_k = g_k T_{k+1} - sum_{i>k} g_i w_i), with no (..., S) temporaries;
-/// it gives first derivatives only. TorchOps builds the formula from torch ops (where, cumsum,
+/// Backends: Fused (float32/float64 CPU tensors; the kernels of compute_weights_packed, with a
+/// fixed stride of S samples a ray) runs one pass per ray forward and one reverse pass backward
+/// (dL/dtau_k = g_k T_{k+1} - sum_{i>k} g_i w_i), with no (..., S) temporaries; it gives first
+/// derivatives only. TorchOps builds the formula from torch ops (where, cumsum,
 /// exp, expm1): any device, higher derivatives. Auto picks Fused where it applies.
 enum class WeightsBackend { Auto, Fused, TorchOps };
 torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& densities,
                               WeightsBackend backend = WeightsBackend::Auto);
+
+/// The same weights over samples packed ray by ray (the layout of nerf::PackedSamples): ray r
+/// owns samples [offsets[r], offsets[r + 1]), so rays may hold different numbers of samples
+/// (compute_weights is the case offsets = S * arange(R + 1)). Both run the same fused kernels.
+/// @param deltas    (M) segment lengths >= 0 (scene units)
+/// @param densities (M) densities >= 0, finite (1 / scene units)
+/// @param offsets   (R + 1) int64, offsets[0] = 0, non-decreasing, offsets[R] = M
+/// @param initial_optical_depth (R) optical depth before each ray's first sample (a ray marched
+///                  in chunks: T_1 = exp(-initial)), or undefined for 0; no gradient flows into it
+/// @return (M) weights, differentiable in deltas and densities (first derivatives), float32 or
+///         float64 on the CPU. TORCH_CHECKs shapes, dtypes, device and the offsets.
+torch::Tensor compute_weights_packed(const torch::Tensor& deltas, const torch::Tensor& densities,
+                                     const torch::Tensor& offsets,
+                                     const torch::Tensor& initial_optical_depth = {});
 
 /// Weighted sum of per-sample values, L = sum_i w_i v_i (the course's eq. 1).
 /// @param weights (..., S)
