@@ -1,7 +1,10 @@
-# vc3d::rendering: cameras, rays, samplers, compositing, volume renderer, SDF scenes, image IO.
-# libtorch is public (tensors cross the API); OpenCV (PNG) and giflib (GIF) stay private.
+# vc3d::rendering: cameras, rays, samplers, compositing, volume renderer, SDF scenes, image IO and
+# metrics, and NeRF (grid encoding op, fields, occupancy grid, packed ray marching, inverse-CDF
+# sampling, Blender dataset, training). libtorch is public (tensors cross the API); OpenCV (PNG),
+# giflib (GIF) and nlohmann_json (Blender transforms) stay private.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(GIF REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)
 
 vc3d_add_library(rendering
   SOURCES
@@ -12,10 +15,21 @@ vc3d_add_library(rendering
     src/volume_renderer.cpp
     src/sdf_scene.cpp
     src/image_io.cpp
+    src/image_metrics.cpp
     src/point_splat.cpp
     src/fit_views.cpp
+    src/nerf/grid_encoding.cpp
+    src/nerf/harmonic_embedding.cpp
+    src/nerf/fields.cpp
+    src/nerf/occupancy_grid.cpp
+    src/nerf/ray_marching.cpp
+    src/nerf/packed_compositing.cpp
+    src/nerf/inverse_cdf.cpp
+    src/nerf/nerf_renderer.cpp
+    src/nerf/blender_dataset.cpp
+    src/nerf/trainer.cpp
+    src/nerf/training_loop.cpp
   PUBLIC vc3d::common torch
-  PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX)
+  PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 target_include_directories(vc3d_rendering PRIVATE ${OpenCV_INCLUDE_DIRS})
-include(${CMAKE_CURRENT_SOURCE_DIR}/nerf_sources.cmake OPTIONAL)
 vc3d_precompile_torch(vc3d_rendering torch/nn/module.h)

@@ -13,6 +13,7 @@
 
 #include "nerf_recipe.h"
 #include "tool_main.h"
+#include "vc3d/rendering/image_metrics.h"
 #include "vc3d/rendering/rays.h"
 
 namespace fs = std::filesystem;
@@ -44,8 +45,8 @@ Render render_views(rn::RadianceField& field, const NerfRecipe& r, const rn::Ner
   for (int v = 0; v < n_views; ++v) {
     const auto rays = vr::get_rays_for_image(test.cameras[v]);
     const auto res = rn::render_rays_chunked(field, rays.origins, rays.directions, s, grid,
-                                             vc3d::tools::nerf::background_tensor(r), r.render_chunk);
-    out.psnr += rn::psnr(res.rgb.view({test.height, test.width, 3}), test.images[v]) / n_views;
+                                             vc3d::tools::nerf::background_tensor(r), r.loop.render_chunk);
+    out.psnr += vr::psnr(res.rgb.view({test.height, test.width, 3}), test.images[v]) / n_views;
     out.rays += rays.origins.size(0);
     out.samples += res.n_samples + res.n_density_samples;
   }
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
         samples += st.n_samples;
       }
       training[key] = {{"field", trainer.field().describe()},
-                       {"sampler", r->sampler.type},
+                       {"sampler", to_string(r->sampler.type)},
                        {"from_shipped_weights", trained},
                        {"steps", train_steps},
                        {"rays_per_second", rays / secs},

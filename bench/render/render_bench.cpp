@@ -55,11 +55,6 @@ struct VolSdfBox : vr::Field {
   }
 };
 
-double psnr(const torch::Tensor& a, const torch::Tensor& b) {
-  const double mse = (a - b).pow(2).mean().item<double>();
-  return mse > 0 ? 10.0 * std::log10(1.0 / mse) : 999.0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -183,7 +178,7 @@ int main(int argc, char** argv) {
       json << (first ? "\n" : ",\n") << "    {\"field\": \"" << name << "\", \"samples_per_ray\": " << S
            << ", \"seconds\": " << t << ", \"reference_samples\": " << reference_samples
            << ", \"reference_seconds\": " << t_ref << ", \"speedup_vs_reference\": " << t_ref / t
-           << ", \"psnr_color_dB\": " << psnr(out.color, reference.color)
+           << ", \"psnr_color_dB\": " << vr::psnr(out.color, reference.color)
            << ", \"mean_abs_depth_error\": " << (out.depth - reference.depth).abs().mean().item<double>()
            << "}";
       first = false;

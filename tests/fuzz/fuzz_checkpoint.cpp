@@ -18,7 +18,7 @@ namespace {
 
 rn::FieldOptions small_field() {
   rn::FieldOptions f;
-  f.type = "grid";
+  f.type = rn::FieldType::grid;
   f.grid.grid.n_levels = 2;
   f.grid.grid.log2_table_size = 6;
   f.grid.grid.base_resolution = 2;

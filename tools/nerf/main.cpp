@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -12,9 +13,10 @@
 #include "progress.h"
 #include "tool_main.h"
 #include "vc3d/common/atomic_file.h"
-#include "vc3d/common/interrupt.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
+#include "vc3d/rendering/image_metrics.h"
 #include "vc3d/rendering/rays.h"
 
 namespace fs = std::filesystem;
@@ -34,7 +36,7 @@ torch::Tensor render_view(rn::RadianceField& field, const NerfRecipe& recipe,
   const auto r = rn::render_rays_chunked(field, rays.origins.to(torch::kFloat),
                                          rays.directions.to(torch::kFloat), recipe.sampler, grid,
                                          vc3d::tools::nerf::background_tensor(recipe),
-                                         recipe.render_chunk);
+                                         recipe.loop.render_chunk);
   if (samples) *samples += r.n_samples + r.n_density_samples;
   return r.rgb.view({camera.image_size.height, camera.image_size.width, 3});
 }
@@ -69,13 +71,32 @@ LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
   return m;
 }
 
+// The kept entries of the train_log.json of a run resumed at `step` (later ones are trained
+// again). Throws vc3d::InputError naming the file when it is not a JSON array of log entries.
+nlohmann::json read_train_log(const fs::path& path, std::int64_t step) {
+  nlohmann::json kept = nlohmann::json::array();
+  if (!fs::exists(path)) return kept;
+  try {
+    std::ifstream in(path);
+    const nlohmann::json log = nlohmann::json::parse(in);
+    if (!log.is_array()) throw std::runtime_error("not a JSON array");
+    for (const auto& e : log)
+      if (e.contains("step") && e["step"].get<std::int64_t>() <= step) kept.push_back(e);
+  } catch (const std::exception& e) {
+    throw vc3d::InputError(path.string() + ": corrupt training log (" +
+                           std::string(e.what()).substr(0, 120) +
+                           "); fix or remove it to resume");
+  }
+  return kept;
+}
+
 int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool resume,
               double max_minutes_flag) {
   vc3d::tools::configure_threads(opts.threads);
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
-  const double max_minutes = max_minutes_flag > 0 ? max_minutes_flag : recipe.max_minutes;
+  if (max_minutes_flag > 0) recipe.loop.max_minutes = max_minutes_flag;
   const fs::path last = opts.output_dir / "checkpoint.pt";
   if (resume && !fs::exists(last)) throw UsageError("--resume: no checkpoint at " + last.string());
 
@@ -87,28 +108,15 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   std::optional<rn::BlenderSplit> val;
   if (recipe.n_val_views > 0) val = rn::load_blender_split(data, "test", val_opts);
   auto [origins, directions] = rn::split_rays(train);
-  const auto pixels = train.images.reshape({-1, 3});
   torch::manual_seed(recipe.seed);
-  auto field = rn::make_field(recipe.field);
-  rn::NerfTrainer trainer(field, recipe.sampler, recipe.occupancy, recipe.train, pixels, origins,
-                          directions, vc3d::tools::nerf::background_tensor(recipe));
-  nlohmann::json log = nlohmann::json::array();
+  rn::NerfTrainer trainer(rn::make_field(recipe.field), recipe.sampler, recipe.occupancy,
+                          recipe.train, train.images.reshape({-1, 3}), origins, directions,
+                          vc3d::tools::nerf::background_tensor(recipe));
   const fs::path log_path = opts.output_dir / "train_log.json";
+  nlohmann::json log = nlohmann::json::array();
   if (resume) {
     trainer.load_checkpoint(last);  // vc3d::InputError when corrupt: exit 2
-    if (fs::exists(log_path)) {
-      try {
-        std::ifstream in(log_path);
-        log = nlohmann::json::parse(in);
-      } catch (const std::exception&) {
-        log = nlohmann::json::array();
-      }
-    }
-    // Entries past the checkpoint belong to steps that will be trained again.
-    nlohmann::json kept = nlohmann::json::array();
-    for (const auto& e : log)
-      if (e.contains("step") && e["step"].get<std::int64_t>() <= trainer.steps_done()) kept.push_back(e);
-    log = kept;
+    log = read_train_log(log_path, trainer.steps_done());
   }
   vc3d::tools::RunStart start;
   start.resume = resume;
@@ -118,85 +126,47 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
     std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
               << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
   }
-  std::cerr << "vc3d-nerf train: " << field->describe() << ", " << train.images.size(0)
+  std::cerr << "vc3d-nerf train: " << trainer.field().describe() << ", " << train.images.size(0)
             << " views " << train.width << "x" << train.height << ", sampler "
-            << recipe.sampler.type << ", " << torch::get_num_threads() << " threads\n";
-  std::vector<double> pending = recipe.checkpoint_minutes;
-  std::sort(pending.begin(), pending.end());
-  pending.erase(std::remove_if(pending.begin(), pending.end(),
-                               [&](double m) { return m * 60 <= trainer.elapsed_seconds(); }),
-                pending.end());
-  auto validate = [&]() -> double {
-    if (!val) return NAN;
-    double sum = 0;
-    for (std::size_t v = 0; v < val->cameras.size(); ++v)
-      sum += rn::psnr(render_view(*field, recipe, trainer.grid(), val->cameras[v]), val->images[v]);
-    field->train();
-    return sum / double(val->cameras.size());
+            << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
+  vc3d::tools::Progress progress("train", static_cast<std::size_t>(recipe.train.max_steps));
+  rn::TrainingHooks hooks;
+  hooks.on_progress = [&](const rn::TrainingProgress& p) {
+    const double psnr = -10 * std::log10(p.loss);
+    nlohmann::json entry = {{"step", p.step},
+                            {"elapsed_s", p.elapsed_s},
+                            {"loss", p.loss},
+                            {"psnr", psnr},
+                            {"lr", p.lr},
+                            {"samples_per_ray", p.samples_per_ray},
+                            {"density_samples_per_ray", p.density_samples_per_ray}};
+    if (p.occupancy) entry["occupancy"] = *p.occupancy;
+    std::string msg = "loss " + format(p.loss, 5) + " psnr " + format(psnr) + " samples/ray " +
+                      format(p.samples_per_ray, 1) + " t " + format(p.elapsed_s, 0) + "s";
+    if (p.val_psnr) {
+      entry["val_psnr"] = *p.val_psnr;
+      msg += " val_psnr " + format(*p.val_psnr);
+    }
+    progress.update(static_cast<std::size_t>(p.step), msg);
+    log.push_back(entry);
   };
-  auto save = [&](const fs::path& path) {
-    const auto t0 = std::chrono::steady_clock::now();
-    trainer.save_checkpoint(path);
+  hooks.on_checkpoint = [&](const fs::path&) {
     vc3d::write_text_atomically(log_path, log.dump(1));
-    (void)t0;
   };
-  const std::int64_t total = recipe.train.max_steps;
-  vc3d::tools::Progress progress("train", static_cast<std::size_t>(total));
-  double loss_acc = 0, samples_acc = 0, dens_acc = 0;
-  int acc_n = 0;
-  vc3d::InterruptibleScope interruptible;  // a signal stops the loop after its step
-  while (trainer.steps_done() < total &&
-         (max_minutes <= 0 || trainer.elapsed_seconds() < max_minutes * 60)) {
-    const rn::StepStats st = trainer.step();
-    loss_acc += st.loss;
-    samples_acc += double(st.n_samples) / st.n_rays;
-    dens_acc += double(st.n_density_samples) / st.n_rays;
-    ++acc_n;
-    const std::int64_t k = trainer.steps_done();
-    if (k % recipe.log_every == 0 || k == total) {
-      const double loss = loss_acc / acc_n;
-      nlohmann::json entry = {{"step", k},
-                              {"elapsed_s", trainer.elapsed_seconds()},
-                              {"loss", loss},
-                              {"psnr", -10 * std::log10(loss)},
-                              {"lr", st.lr},
-                              {"samples_per_ray", samples_acc / acc_n},
-                              {"density_samples_per_ray", dens_acc / acc_n}};
-      if (trainer.grid()) entry["occupancy"] = trainer.grid()->occupancy();
-      if (k % recipe.validate_every == 0 && val) {
-        const double v = validate();
-        entry["val_psnr"] = v;
-      }
-      std::string msg = "loss " + format(loss, 5) + " psnr " + format(-10 * std::log10(loss)) +
-                        " samples/ray " + format(samples_acc / acc_n, 1) + " t " +
-                        format(trainer.elapsed_seconds(), 0) + "s";
-      if (entry.contains("val_psnr")) msg += " val_psnr " + format(entry["val_psnr"].get<double>());
-      progress.update(static_cast<std::size_t>(k), msg);
-      log.push_back(entry);
-      loss_acc = samples_acc = dens_acc = 0;
-      acc_n = 0;
-    }
-    if (vc3d::interrupt_requested()) {
-      save(last);
-      throw vc3d::tools::interrupted_with_checkpoint("step " + std::to_string(k), last);
-    }
-    if (k % recipe.checkpoint_every == 0) save(last);
-    while (!pending.empty() && trainer.elapsed_seconds() >= pending.front() * 60) {
-      save(opts.output_dir / ("checkpoint_" + format(pending.front(), 0) + "min.pt"));
-      pending.erase(pending.begin());
-    }
-  }
-  const double final_val = validate();
-  nlohmann::json summary = {{"steps", trainer.steps_done()},
-                            {"elapsed_s", trainer.elapsed_seconds()},
-                            {"final_val_psnr", final_val},
-                            {"threads", torch::get_num_threads()},
-                            {"field", field->describe()}};
-  log.push_back({{"summary", summary}});
-  save(last);
+  const rn::TrainingSummary summary =
+      rn::run_training(trainer, opts.output_dir, recipe.loop, val ? &*val : nullptr, hooks);
+  if (summary.interrupted)
+    throw vc3d::tools::interrupted_with_checkpoint("step " + std::to_string(summary.steps), last);
+  log.push_back({{"summary",
+                  {{"steps", summary.steps},
+                   {"elapsed_s", summary.elapsed_s},
+                   {"final_val_psnr", summary.final_val_psnr},
+                   {"threads", torch::get_num_threads()},
+                   {"field", trainer.field().describe()}}}});
+  vc3d::write_text_atomically(log_path, log.dump(1));
   trainer.save_weights(opts.output_dir / "weights.pt");
-  progress.finish("done: " + std::to_string(trainer.steps_done()) + " steps in " +
-                  format(trainer.elapsed_seconds(), 0) + " s, val psnr " + format(final_val));
+  progress.finish("done: " + std::to_string(summary.steps) + " steps in " +
+                  format(summary.elapsed_s, 0) + " s, val psnr " + format(summary.final_val_psnr));
   return 0;
 }
 
@@ -223,8 +193,8 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
     const auto image = render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
                                    test.cameras[v], &samples);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double p = rn::psnr(image, test.images[v]);
-    const double s = rn::ssim(image, test.images[v]);
+    const double p = vr::psnr(image, test.images[v]);
+    const double s = vr::ssim(image, test.images[v]);
     psnr_sum += p;
     ssim_sum += s;
     views.push_back({{"file", test.files[v].filename().string()}, {"psnr", p}, {"ssim", s}});
@@ -242,7 +212,7 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
                             {"weights", model.weights.string()},
                             {"weights_steps", model.steps},
                             {"field", model.field->describe()},
-                            {"sampler", recipe.sampler.type},
+                            {"sampler", to_string(recipe.sampler.type)},
                             {"render_seconds", seconds},
                             {"render_rays_per_second", rays / seconds},
                             {"samples_per_ray", double(samples) / rays},

@@ -32,11 +32,11 @@ NerfRecipe read_recipe(Config& c) {
   for (int i = 0; i < 3; ++i) r.data.background[i] = float(bg[i]);
   r.data.max_views = c.get<int>("data.max_train_views", 0);
   c.get<std::string>("data.dataset_name", "lego");
-  r.render_chunk = c.get<long long>("renderer.chunk_size", 16384);
+  r.loop.render_chunk = c.get<long long>("renderer.chunk_size", 16384);
   // field
   auto& f = r.field;
-  f.type = c.get<std::string>("implicit_function.type", "nerf");
-  if (f.type == "nerf") f.type = "harmonic";
+  const std::string field_type = c.get<std::string>("implicit_function.type", "nerf");
+  f.type = rn::parse_field_type(field_type == "nerf" ? "harmonic" : field_type);
   auto& h = f.harmonic;
   h.n_harmonic_functions_xyz = c.get<int>("implicit_function.n_harmonic_functions_xyz", h.n_harmonic_functions_xyz);
   h.n_harmonic_functions_dir = c.get<int>("implicit_function.n_harmonic_functions_dir", h.n_harmonic_functions_dir);
@@ -44,7 +44,7 @@ NerfRecipe read_recipe(Config& c) {
   h.n_hidden_neurons_dir = c.get<int>("implicit_function.n_hidden_neurons_dir", h.n_hidden_neurons_dir);
   h.n_layers_xyz = c.get<int>("implicit_function.n_layers_xyz", h.n_layers_xyz);
   h.append_xyz = c.get<std::vector<int>>("implicit_function.append_xyz", h.append_xyz);
-  if (f.type == "grid") {
+  if (f.type == rn::FieldType::grid) {
     auto& g = f.grid;
     g.grid.n_levels = c.get<int>("implicit_function.n_levels", g.grid.n_levels);
     g.grid.n_features = c.get<int>("implicit_function.n_features_per_level", g.grid.n_features);
@@ -60,13 +60,13 @@ NerfRecipe read_recipe(Config& c) {
   rn::validate(f);
   // sampler
   auto& s = r.sampler;
-  s.type = c.get<std::string>("sampler.type", s.type);
+  s.type = rn::parse_sampler_type(c.get<std::string>("sampler.type", to_string(s.type)));
   s.n_pts_per_ray = c.get<int>("sampler.n_pts_per_ray", s.n_pts_per_ray);
   s.min_depth = c.get<double>("sampler.min_depth", s.min_depth);
   s.max_depth = c.get<double>("sampler.max_depth", s.max_depth);
-  if (s.type == "hierarchical") s.n_importance = c.get<int>("sampler.n_importance", s.n_importance);
-  if (s.type == "occupancy") {
-    s.aabb = read_aabb(c, "sampler.aabb", f.type == "grid" ? f.grid.aabb : s.aabb);
+  if (s.type == rn::SamplerType::hierarchical) s.n_importance = c.get<int>("sampler.n_importance", s.n_importance);
+  if (s.type == rn::SamplerType::occupancy) {
+    s.aabb = read_aabb(c, "sampler.aabb", f.type == rn::FieldType::grid ? f.grid.aabb : s.aabb);
     s.step_size = c.get<double>("sampler.step_size", s.step_size);
     s.early_stop_eps = c.get<double>("sampler.early_stop_eps", s.early_stop_eps);
     s.chunk_samples = c.get<int>("sampler.chunk_samples", s.chunk_samples);
@@ -89,21 +89,22 @@ NerfRecipe read_recipe(Config& c) {
   t.seed = r.seed;
   t.batch_size = c.get<int>("training.batch_size", t.batch_size);
   t.lr = c.get<double>("training.lr", t.lr);
-  t.lr_schedule = c.get<std::string>("training.lr_schedule", "step");
+  t.lr_schedule = rn::parse_lr_schedule(c.get<std::string>("training.lr_schedule", "step"));
   t.lr_step_size = c.get<long long>("training.lr_scheduler_step_size", t.lr_step_size);
   t.lr_gamma = c.get<double>("training.lr_scheduler_gamma", t.lr_gamma);
   t.lr_final_factor = c.get<double>("training.lr_final_factor", t.lr_final_factor);
   t.max_steps = c.get<long long>("training.max_steps", t.max_steps);
-  t.adam_eps = c.get<double>("training.adam_eps", f.type == "grid" ? 1e-15 : 1e-8);
-  t.adam_beta2 = c.get<double>("training.adam_beta2", f.type == "grid" ? 0.99 : 0.999);
+  t.adam_eps = c.get<double>("training.adam_eps", f.type == rn::FieldType::grid ? 1e-15 : 1e-8);
+  t.adam_beta2 = c.get<double>("training.adam_beta2", f.type == rn::FieldType::grid ? 0.99 : 0.999);
   rn::validate(t);
-  r.max_minutes = c.get<double>("training.max_minutes", 0.0);
-  r.checkpoint_every = c.get<long long>("training.checkpoint_interval", r.checkpoint_every);
-  r.validate_every = c.get<long long>("training.validate_interval", r.validate_every);
+  auto& l = r.loop;
+  l.max_minutes = c.get<double>("training.max_minutes", 0.0);
+  l.checkpoint_every = c.get<long long>("training.checkpoint_interval", l.checkpoint_every);
+  l.validate_every = c.get<long long>("training.validate_interval", l.validate_every);
   r.n_val_views = c.get<int>("training.n_val_views", r.n_val_views);
-  r.log_every = c.get<int>("training.log_interval", r.log_every);
-  r.checkpoint_minutes = c.get<std::vector<double>>("training.checkpoint_minutes", {});
-  if (r.checkpoint_every < 1 || r.validate_every < 1 || r.log_every < 1 || r.n_val_views < 0)
+  l.log_every = c.get<int>("training.log_interval", l.log_every);
+  l.checkpoint_minutes = c.get<std::vector<double>>("training.checkpoint_minutes", {});
+  if (l.checkpoint_every < 1 || l.validate_every < 1 || l.log_every < 1 || r.n_val_views < 0)
     throw ConfigError(c.source() + ": training intervals must be >= 1 and n_val_views >= 0");
   // render
   r.shipped_weights = c.get<std::string>("render.weights", "");

@@ -21,20 +21,14 @@ struct NerfRecipe {
   std::optional<rendering::nerf::OccupancyGridOptions> occupancy;  // set for the occupancy sampler
   rendering::nerf::TrainOptions train;
   rendering::nerf::BlenderOptions data;
-  // Training loop.
-  double max_minutes = 0;                 // 0: no time budget
-  std::int64_t checkpoint_every = 1000;   // steps between checkpoint.pt writes
-  std::int64_t validate_every = 1000;     // steps between validation renders
+  rendering::nerf::TrainingLoopOptions loop;  // its render_chunk is renderer.chunk_size
   int n_val_views = 2;                    // test views rendered for validation PSNR
-  int log_every = 50;                     // steps between progress lines
-  std::vector<double> checkpoint_minutes;  // extra checkpoints checkpoint_<M>min.pt
   // Rendering.
   std::string shipped_weights;            // path under data/ of the shipped weights
   int orbit_views = 20;
   double orbit_radius = 3.0;
   double orbit_height = 2.0;
   double orbit_focal = 2.0;
-  std::int64_t render_chunk = 16384;      // rays per inference chunk
   int grid_views = 8;                     // views in evaluate's side-by-side grid
 };
 

@@ -6,57 +6,49 @@
 
 #include <torch/nn/modules/activation.h>
 
+#include "vc3d/common/check.h"
 #include "vc3d/rendering/nerf/harmonic_embedding.h"
 
 namespace vc3d::rendering::nerf {
-namespace {
-
-void require(bool ok, const std::string& what, double value, const std::string& expected) {
-  if (!ok) {
-    std::ostringstream s;
-    s << what << " = " << value << ", expected " << expected;
-    throw std::invalid_argument(s.str());
-  }
-}
-
-}  // namespace
 
 void validate(const HarmonicMlpOptions& o) {
-  require(o.n_harmonic_functions_xyz >= 0, "HarmonicMlpOptions.n_harmonic_functions_xyz",
+  common::require(o.n_harmonic_functions_xyz >= 0, "HarmonicMlpOptions.n_harmonic_functions_xyz",
           o.n_harmonic_functions_xyz, ">= 0");
-  require(o.n_harmonic_functions_dir >= 0, "HarmonicMlpOptions.n_harmonic_functions_dir",
+  common::require(o.n_harmonic_functions_dir >= 0, "HarmonicMlpOptions.n_harmonic_functions_dir",
           o.n_harmonic_functions_dir, ">= 0");
-  require(o.n_hidden_neurons_xyz >= 1, "HarmonicMlpOptions.n_hidden_neurons_xyz",
+  common::require(o.n_hidden_neurons_xyz >= 1, "HarmonicMlpOptions.n_hidden_neurons_xyz",
           o.n_hidden_neurons_xyz, ">= 1");
-  require(o.n_hidden_neurons_dir >= 1, "HarmonicMlpOptions.n_hidden_neurons_dir",
+  common::require(o.n_hidden_neurons_dir >= 1, "HarmonicMlpOptions.n_hidden_neurons_dir",
           o.n_hidden_neurons_dir, ">= 1");
-  require(o.n_layers_xyz >= 1, "HarmonicMlpOptions.n_layers_xyz", o.n_layers_xyz, ">= 1");
+  common::require(o.n_layers_xyz >= 1, "HarmonicMlpOptions.n_layers_xyz", o.n_layers_xyz, ">= 1");
   for (int s : o.append_xyz)
-    require(s >= 1 && s < o.n_layers_xyz, "HarmonicMlpOptions.append_xyz entry", s,
+    common::require(s >= 1 && s < o.n_layers_xyz, "HarmonicMlpOptions.append_xyz entry", s,
             "1..n_layers_xyz-1");
 }
 
 void validate(const GridFieldOptions& o) {
   validate(o.grid);
   for (int d = 0; d < 3; ++d)
-    require(o.aabb[d + 3] > o.aabb[d], "GridFieldOptions.aabb max - min on axis " + std::to_string(d),
+    common::require(o.aabb[d + 3] > o.aabb[d], "GridFieldOptions.aabb max - min on axis " + std::to_string(d),
             o.aabb[d + 3] - o.aabb[d], "> 0");
-  require(o.hidden_width >= 1, "GridFieldOptions.hidden_width", o.hidden_width, ">= 1");
-  require(o.geo_features >= 0, "GridFieldOptions.geo_features", o.geo_features, ">= 0");
-  require(o.sh_degree >= 1 && o.sh_degree <= 4, "GridFieldOptions.sh_degree", o.sh_degree, "1..4");
-  require(o.color_layers >= 1, "GridFieldOptions.color_layers", o.color_layers, ">= 1");
-  require(o.init_scale >= 0, "GridFieldOptions.init_scale", o.init_scale, ">= 0");
+  common::require(o.hidden_width >= 1, "GridFieldOptions.hidden_width", o.hidden_width, ">= 1");
+  common::require(o.geo_features >= 0, "GridFieldOptions.geo_features", o.geo_features, ">= 0");
+  common::require(o.sh_degree >= 1 && o.sh_degree <= 4, "GridFieldOptions.sh_degree", o.sh_degree, "1..4");
+  common::require(o.color_layers >= 1, "GridFieldOptions.color_layers", o.color_layers, ">= 1");
+  common::require(o.init_scale >= 0, "GridFieldOptions.init_scale", o.init_scale, ">= 0");
+}
+
+std::string to_string(FieldType type) { return type == FieldType::grid ? "grid" : "harmonic"; }
+
+FieldType parse_field_type(const std::string& name) {
+  if (name == "grid") return FieldType::grid;
+  if (name == "harmonic") return FieldType::harmonic;
+  throw std::invalid_argument("field type '" + name + "' is unknown; expected grid or harmonic");
 }
 
 void validate(const FieldOptions& o) {
-  if (o.type == "grid") {
-    validate(o.grid);
-  } else if (o.type == "harmonic") {
-    validate(o.harmonic);
-  } else {
-    throw std::invalid_argument("FieldOptions.type = '" + o.type +
-                                "', expected 'grid' or 'harmonic'");
-  }
+  if (o.type == FieldType::grid) validate(o.grid);
+  else validate(o.harmonic);
 }
 
 HarmonicMlpField::HarmonicMlpField(const HarmonicMlpOptions& options) : options_(options) {
@@ -188,7 +180,7 @@ std::string GridField::describe() const {
 
 std::shared_ptr<RadianceField> make_field(const FieldOptions& options) {
   validate(options);
-  if (options.type == "grid") return std::make_shared<GridField>(options.grid);
+  if (options.type == FieldType::grid) return std::make_shared<GridField>(options.grid);
   return std::make_shared<HarmonicMlpField>(options.harmonic);
 }
 

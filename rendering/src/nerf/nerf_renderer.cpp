@@ -5,20 +5,13 @@
 
 #include <torch/utils.h>
 
+#include "vc3d/common/check.h"
 #include "vc3d/rendering/nerf/inverse_cdf.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
-
-void require(bool ok, const std::string& field, double value, const std::string& expected) {
-  if (!ok) {
-    std::ostringstream s;
-    s << "NerfSamplerOptions." << field << " = " << value << ", expected " << expected;
-    throw std::invalid_argument(s.str());
-  }
-}
 
 struct Accumulated {
   torch::Tensor rgb, opacity, depth, t_stop;
@@ -111,18 +104,31 @@ NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch
 
 }  // namespace
 
+std::string to_string(SamplerType type) {
+  switch (type) {
+    case SamplerType::stratified: return "stratified";
+    case SamplerType::hierarchical: return "hierarchical";
+    case SamplerType::occupancy: return "occupancy";
+  }
+  return "?";
+}
+
+SamplerType parse_sampler_type(const std::string& name) {
+  for (SamplerType t : {SamplerType::stratified, SamplerType::hierarchical, SamplerType::occupancy})
+    if (name == to_string(t)) return t;
+  throw std::invalid_argument("sampler type '" + name +
+                              "' is unknown; expected stratified, hierarchical or occupancy");
+}
+
 void validate(const NerfSamplerOptions& o) {
-  if (o.type != "stratified" && o.type != "hierarchical" && o.type != "occupancy")
-    throw std::invalid_argument("NerfSamplerOptions.type = '" + o.type +
-                                "', expected 'stratified', 'hierarchical' or 'occupancy'");
-  require(o.n_pts_per_ray >= 1, "n_pts_per_ray", o.n_pts_per_ray, ">= 1");
-  require(o.n_importance >= 1, "n_importance", o.n_importance, ">= 1");
-  require(o.min_depth >= 0, "min_depth", o.min_depth, ">= 0");
-  require(o.max_depth > o.min_depth, "max_depth", o.max_depth, "> min_depth");
-  require(o.step_size > 0, "step_size", o.step_size, "> 0");
-  require(o.early_stop_eps >= 0 && o.early_stop_eps < 1, "early_stop_eps", o.early_stop_eps,
+  common::require(o.n_pts_per_ray >= 1, "NerfSamplerOptions.n_pts_per_ray", o.n_pts_per_ray, ">= 1");
+  common::require(o.n_importance >= 1, "NerfSamplerOptions.n_importance", o.n_importance, ">= 1");
+  common::require(o.min_depth >= 0, "NerfSamplerOptions.min_depth", o.min_depth, ">= 0");
+  common::require(o.max_depth > o.min_depth, "NerfSamplerOptions.max_depth", o.max_depth, "> min_depth");
+  common::require(o.step_size > 0, "NerfSamplerOptions.step_size", o.step_size, "> 0");
+  common::require(o.early_stop_eps >= 0 && o.early_stop_eps < 1, "NerfSamplerOptions.early_stop_eps", o.early_stop_eps,
           "in [0, 1)");
-  require(o.chunk_samples >= 1, "chunk_samples", o.chunk_samples, ">= 1");
+  common::require(o.chunk_samples >= 1, "NerfSamplerOptions.chunk_samples", o.chunk_samples, ">= 1");
   MarchOptions m;
   m.aabb = o.aabb;
   validate(m);
@@ -143,7 +149,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto o = origins.to(torch::kFloat), d = directions.to(torch::kFloat);
   const auto bg = background.to(torch::kFloat);
 
-  if (s.type == "occupancy") {
+  if (s.type == SamplerType::occupancy) {
     if (!grid) throw std::invalid_argument("render_rays: the 'occupancy' sampler needs an OccupancyGrid");
     const torch::Tensor jitter = training ? torch::rand({R}, generator) : torch::Tensor();
     if (!training) {
@@ -178,7 +184,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto width = coarse.t_ends - coarse.t_starts;
   const auto u = training ? torch::rand({coarse.size()}, generator) : torch::full({coarse.size()}, 0.5f);
   const auto positions = coarse.t_starts + u * width;
-  if (s.type == "stratified") return shade(field, o, d, coarse, positions, bg);
+  if (s.type == SamplerType::stratified) return shade(field, o, d, coarse, positions, bg);
 
   // Hierarchical: coarse weights (no gradient) -> inverse-CDF samples -> union, sorted.
   torch::Tensor weights;

@@ -6,28 +6,19 @@
 
 #include <torch/utils.h>
 
+#include "vc3d/common/check.h"
+
 namespace vc3d::rendering::nerf {
-namespace {
-
-void require(bool ok, const std::string& field, double value, const std::string& expected) {
-  if (!ok) {
-    std::ostringstream s;
-    s << "OccupancyGridOptions." << field << " = " << value << ", expected " << expected;
-    throw std::invalid_argument(s.str());
-  }
-}
-
-}  // namespace
 
 void validate(const OccupancyGridOptions& o) {
   for (int a = 0; a < 3; ++a)
-    require(o.aabb[a + 3] > o.aabb[a], "aabb extent on axis " + std::to_string(a),
+    common::require(o.aabb[a + 3] > o.aabb[a], "OccupancyGridOptions.aabb extent on axis " + std::to_string(a),
             o.aabb[a + 3] - o.aabb[a], "> 0");
-  require(o.resolution >= 1 && o.resolution <= 512, "resolution", o.resolution, "1..512");
-  require(o.decay >= 0 && o.decay <= 1, "decay", o.decay, "in [0, 1]");
-  require(o.threshold >= 0, "threshold", o.threshold, ">= 0");
-  require(o.step_size > 0, "step_size", o.step_size, "> 0");
-  require(o.cell_fraction > 0 && o.cell_fraction <= 1, "cell_fraction", o.cell_fraction,
+  common::require(o.resolution >= 1 && o.resolution <= 512, "OccupancyGridOptions.resolution", o.resolution, "1..512");
+  common::require(o.decay >= 0 && o.decay <= 1, "OccupancyGridOptions.decay", o.decay, "in [0, 1]");
+  common::require(o.threshold >= 0, "OccupancyGridOptions.threshold", o.threshold, ">= 0");
+  common::require(o.step_size > 0, "OccupancyGridOptions.step_size", o.step_size, "> 0");
+  common::require(o.cell_fraction > 0 && o.cell_fraction <= 1, "OccupancyGridOptions.cell_fraction", o.cell_fraction,
           "in (0, 1]");
 }
 

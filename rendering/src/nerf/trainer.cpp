@@ -8,8 +8,10 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/optim/adam.h>
 #include <torch/serialize.h>
+#include <torch/utils.h>
 
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/check.h"
 #include "vc3d/common/input_error.h"
 
 namespace vc3d::rendering::nerf {
@@ -17,17 +19,10 @@ namespace {
 
 constexpr const char* kFormat = "vc3d-nerf-checkpoint-1";
 
-void require(bool ok, const std::string& field, double value, const std::string& expected) {
-  if (!ok) {
-    std::ostringstream s;
-    s << "TrainOptions." << field << " = " << value << ", expected " << expected;
-    throw std::invalid_argument(s.str());
-  }
-}
-
-at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
-  // SplitMix-style mixing so that neighbouring (seed, step) pairs give unrelated streams.
-  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1;
+at::Generator step_generator(std::uint64_t seed, std::int64_t step, int rank) {
+  // SplitMix-style mixing so that neighbouring (seed, step, rank) give unrelated streams.
+  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1 +
+                    static_cast<std::uint64_t>(rank) * 0xD1B54A32D192ED03ull;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return at::detail::createCPUGenerator(z ^ (z >> 31));
@@ -74,22 +69,34 @@ void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path&
 
 }  // namespace
 
+std::string to_string(LrSchedule schedule) {
+  return schedule == LrSchedule::step ? "step" : "exponential";
+}
+
+LrSchedule parse_lr_schedule(const std::string& name) {
+  if (name == "step") return LrSchedule::step;
+  if (name == "exponential") return LrSchedule::exponential;
+  throw std::invalid_argument("lr schedule '" + name + "' is unknown; expected step or exponential");
+}
+
 void validate(const TrainOptions& o) {
-  require(o.batch_size >= 1, "batch_size", o.batch_size, ">= 1");
-  require(o.lr > 0, "lr", o.lr, "> 0");
-  if (o.lr_schedule != "step" && o.lr_schedule != "exponential")
-    throw std::invalid_argument("TrainOptions.lr_schedule = '" + o.lr_schedule +
-                                "', expected 'step' or 'exponential'");
-  require(o.lr_step_size >= 1, "lr_step_size", double(o.lr_step_size), ">= 1");
-  require(o.lr_gamma > 0 && o.lr_gamma <= 1, "lr_gamma", o.lr_gamma, "in (0, 1]");
-  require(o.lr_final_factor > 0 && o.lr_final_factor <= 1, "lr_final_factor", o.lr_final_factor,
+  common::require(o.batch_size >= 1, "TrainOptions.batch_size", o.batch_size, ">= 1");
+  common::require(o.lr > 0, "TrainOptions.lr", o.lr, "> 0");
+  common::require(o.lr_step_size >= 1, "TrainOptions.lr_step_size", double(o.lr_step_size), ">= 1");
+  common::require(o.lr_gamma > 0 && o.lr_gamma <= 1, "TrainOptions.lr_gamma", o.lr_gamma, "in (0, 1]");
+  common::require(o.lr_final_factor > 0 && o.lr_final_factor <= 1, "TrainOptions.lr_final_factor", o.lr_final_factor,
           "in (0, 1]");
-  require(o.max_steps >= 1, "max_steps", double(o.max_steps), ">= 1");
-  require(o.adam_beta1 >= 0 && o.adam_beta1 < 1, "adam_beta1", o.adam_beta1, "in [0, 1)");
-  require(o.adam_beta2 >= 0 && o.adam_beta2 < 1, "adam_beta2", o.adam_beta2, "in [0, 1)");
-  require(o.adam_eps > 0, "adam_eps", o.adam_eps, "> 0");
-  require(o.occupancy_update_every >= 1, "occupancy_update_every", o.occupancy_update_every, ">= 1");
-  require(o.occupancy_warmup_steps >= 0, "occupancy_warmup_steps", o.occupancy_warmup_steps, ">= 0");
+  common::require(o.max_steps >= 1, "TrainOptions.max_steps", double(o.max_steps), ">= 1");
+  common::require(o.adam_beta1 >= 0 && o.adam_beta1 < 1, "TrainOptions.adam_beta1", o.adam_beta1, "in [0, 1)");
+  common::require(o.adam_beta2 >= 0 && o.adam_beta2 < 1, "TrainOptions.adam_beta2", o.adam_beta2, "in [0, 1)");
+  common::require(o.adam_eps > 0, "TrainOptions.adam_eps", o.adam_eps, "> 0");
+  common::require(o.occupancy_update_every >= 1, "TrainOptions.occupancy_update_every", o.occupancy_update_every, ">= 1");
+  common::require(o.world_size >= 1, "TrainOptions.world_size", o.world_size, ">= 1");
+  common::require(o.rank >= 0 && o.rank < o.world_size, "TrainOptions.rank", o.rank,
+                  "in [0, world_size)");
+  common::require(o.batch_size % o.world_size == 0, "TrainOptions.batch_size", o.batch_size,
+                  "a multiple of world_size " + std::to_string(o.world_size));
+  common::require(o.occupancy_warmup_steps >= 0, "TrainOptions.occupancy_warmup_steps", o.occupancy_warmup_steps, ">= 0");
 }
 
 NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
@@ -100,7 +107,7 @@ NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSampler
   validate(options_);
   validate(sampler_);
   if (!field_) throw std::invalid_argument("NerfTrainer: field is null");
-  if (sampler_.type == "occupancy" && !grid)
+  if (sampler_.type == SamplerType::occupancy && !grid)
     throw std::invalid_argument("NerfTrainer: the 'occupancy' sampler needs occupancy-grid options");
   if (grid) grid_.emplace(*grid);
   TORCH_CHECK(pixels.dim() == 2 && pixels.size(1) == 3, "NerfTrainer: pixels must be (N, 3)");
@@ -122,7 +129,7 @@ NerfTrainer::NerfTrainer(NerfTrainer&&) noexcept = default;
 NerfTrainer& NerfTrainer::operator=(NerfTrainer&&) noexcept = default;
 
 double NerfTrainer::learning_rate(std::int64_t step) const {
-  if (options_.lr_schedule == "step")
+  if (options_.lr_schedule == LrSchedule::step)
     return options_.lr * std::pow(options_.lr_gamma, double(step / options_.lr_step_size));
   const double progress = std::min(1.0, double(step) / double(options_.max_steps));
   return options_.lr * std::pow(options_.lr_final_factor, progress);
@@ -130,14 +137,23 @@ double NerfTrainer::learning_rate(std::int64_t step) const {
 
 StepStats NerfTrainer::step() {
   const auto start = std::chrono::steady_clock::now();
-  at::Generator gen = step_generator(options_.seed, step_);
+  // The grid refresh draws from rank 0's stream on every process (the same cells everywhere);
+  // rank 0 then goes on with that stream, as a single process does.
+  at::Generator gen = step_generator(options_.seed, step_, 0);
   if (grid_ && step_ % options_.occupancy_update_every == 0) {
     field_->eval();
     grid_->update([&](const torch::Tensor& p) { return field_->density(p); }, gen,
                   step_ < options_.occupancy_warmup_steps);
     field_->train();
+    if (hooks_.after_grid_update) {
+      torch::Tensor estimates = grid_->estimates().clone();
+      hooks_.after_grid_update(estimates);
+      grid_->set_estimates(estimates);
+    }
   }
-  const auto index = torch::randint(pixels_.size(0), {options_.batch_size}, gen, torch::kLong);
+  if (options_.rank != 0) gen = step_generator(options_.seed, step_, options_.rank);
+  const std::int64_t share = options_.batch_size / options_.world_size;
+  const auto index = torch::randint(pixels_.size(0), {share}, gen, torch::kLong);
   const auto target = pixels_.index_select(0, index);
   const double lr = learning_rate(step_);
   for (auto& group : optimizer_->param_groups())
@@ -148,19 +164,31 @@ StepStats NerfTrainer::step() {
                                    grid_ ? &*grid_ : nullptr, background_, true, gen);
   const auto loss = torch::mse_loss(r.rgb, target);
   loss.backward();
+  if (hooks_.after_backward) hooks_.after_backward(field_->parameters());
   optimizer_->step();
   StepStats stats;
   stats.step = step_;
   stats.loss = loss.item<double>();
   stats.psnr = -10.0 * std::log10(std::max(stats.loss, 1e-12));
   stats.lr = lr;
-  stats.n_rays = options_.batch_size;
+  stats.n_rays = share;
   stats.n_samples = r.n_samples;
   stats.n_density_samples = r.n_density_samples;
   ++step_;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   elapsed_ += stats.seconds;
   return stats;
+}
+
+void NerfTrainer::synchronize(
+    const std::function<void(std::vector<torch::Tensor>& tensors)>& sync) {
+  if (!sync) return;
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> tensors = field_->parameters();
+  for (const auto& b : field_->buffers()) tensors.push_back(b);
+  if (grid_) tensors.push_back(grid_->estimates().clone());
+  sync(tensors);
+  if (grid_) grid_->set_estimates(tensors.back());
 }
 
 void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {

@@ -37,11 +37,20 @@ struct StratifiedSamplerOptions {
   double max_depth = 5.0;           // far bound, > min_depth
 };
 
-/// Stratified sampling in [min_depth, max_depth] (NeRF, Mildenhall et al. 2020, eq. 2, in the
-/// form of the official code). Rendering (no jitter) places the S samples at
-/// t_k = linspace(near, far, S), as the course's sampler does. Training draws, per ray and sample,
-/// t_k = lo_k + u_k (hi_k - lo_k), u_k ~ U[0, 1), where [lo_k, hi_k] is the stratum around t_k
-/// bounded by the midpoints of neighbouring samples (clamped to [near, far]); lengths stay sorted.
+/// Stratified sample lengths in [min_depth, max_depth] (NeRF, Mildenhall et al. 2020, eq. 2, in
+/// the form of the official code): (n_rays, S) in the dtype and device of `like`. Rendering (no
+/// jitter) places the S samples at t_k = linspace(near, far, S), as the course's sampler does.
+/// Training draws, per ray and sample, t_k = lo_k + u_k (hi_k - lo_k), u_k ~ U[0, 1), where
+/// [lo_k, hi_k] is the stratum around t_k bounded by the midpoints of neighbouring samples
+/// (clamped to [near, far]); lengths stay sorted. Throws like StratifiedSampler's constructor.
+torch::Tensor stratified_lengths(std::int64_t n_rays, const StratifiedSamplerOptions& options,
+                                 const SampleContext& context, const torch::TensorOptions& like);
+
+/// A copy of `rays` with sample_lengths = `lengths` (R, S) and sample_points
+/// o + t d (R, S, 3). Throws std::invalid_argument for a malformed bundle or lengths.
+RayBundle place_samples(const RayBundle& rays, const torch::Tensor& lengths);
+
+/// The Sampler form of stratified_lengths + place_samples.
 class StratifiedSampler final : public Sampler {
  public:
   /// Throws std::invalid_argument naming the option when it is out of range.

@@ -62,9 +62,16 @@ struct GridFieldOptions {
   double init_scale = 1e-4;          // table initialised uniform in [-init_scale, init_scale]
 };
 
+/// The two fields: GridField and HarmonicMlpField.
+enum class FieldType { grid, harmonic };
+/// "grid", "harmonic".
+std::string to_string(FieldType type);
+/// Throws std::invalid_argument listing the valid names.
+FieldType parse_field_type(const std::string& name);
+
 /// Which field a config asks for.
 struct FieldOptions {
-  std::string type = "grid";  // "grid" (GridField) or "harmonic" (HarmonicMlpField)
+  FieldType type = FieldType::grid;
   HarmonicMlpOptions harmonic;
   GridFieldOptions grid;
 };

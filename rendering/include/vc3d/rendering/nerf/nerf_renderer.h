@@ -22,9 +22,16 @@
 
 namespace vc3d::rendering::nerf {
 
+/// The three samplers described at the top of this header.
+enum class SamplerType { stratified, hierarchical, occupancy };
+/// "stratified", "hierarchical", "occupancy".
+std::string to_string(SamplerType type);
+/// Throws std::invalid_argument listing the valid names.
+SamplerType parse_sampler_type(const std::string& name);
+
 /// Sampler options (the course's `sampler` config block, extended).
 struct NerfSamplerOptions {
-  std::string type = "stratified";  // "stratified", "hierarchical" or "occupancy"
+  SamplerType type = SamplerType::stratified;
   int n_pts_per_ray = 128;          // stratified (and hierarchical coarse) samples per ray, >= 1
   int n_importance = 64;            // hierarchical: inverse-CDF samples per ray, >= 1
   double min_depth = 2.0;           // near distance (scene units), >= 0

@@ -1,14 +1,22 @@
 #pragma once
 // NeRF training: random ray batches over all training pixels, MSE on colour, Adam, a learning
 // rate schedule, occupancy-grid updates, and checkpoints that resume bit for bit (seeded: the
-// randomness of step k comes from a generator seeded with (seed, k), so a resumed run draws what
-// an uninterrupted one would).
+// randomness of step k on process `rank` comes from a generator seeded with (seed, k, rank), so
+// a resumed run draws what an uninterrupted one would). The loop around step() (time budget,
+// checkpoints, validation) is run_training (training_loop.h).
+//
+// Data-parallel training (one NerfTrainer per process, `world_size` processes) plugs in here:
+// TrainOptions::rank / world_size split each step's batch_size rays between the processes, and
+// StepHooks receive the gradients (to average them) and the refreshed occupancy grid (to make it
+// agree) inside step(). With no hooks set and rank 0 of 1 a step is what it always was.
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <torch/types.h>
 
@@ -22,12 +30,19 @@ class Adam;  // <torch/optim/adam.h>, included by trainer.cpp only
 
 namespace vc3d::rendering::nerf {
 
+/// Learning-rate schedules: step, lr gamma^floor(k / step_size); exponential,
+/// lr final_factor^(k / max_steps).
+enum class LrSchedule { step, exponential };
+/// "step", "exponential".
+std::string to_string(LrSchedule schedule);
+/// Throws std::invalid_argument listing the valid names.
+LrSchedule parse_lr_schedule(const std::string& name);
+
 /// Options of NerfTrainer.
 struct TrainOptions {
   int batch_size = 4096;                 // rays per step, >= 1
   double lr = 1e-2;                      // Adam learning rate at step 0, > 0
-  std::string lr_schedule = "exponential";  // "step": lr gamma^floor(k / step_size);
-                                         // "exponential": lr final_factor^(k / max_steps)
+  LrSchedule lr_schedule = LrSchedule::exponential;  // see LrSchedule
   std::int64_t lr_step_size = 10000;     // "step" schedule period in steps, >= 1
   double lr_gamma = 0.8;                 // "step" schedule factor, in (0, 1]
   double lr_final_factor = 0.1;          // "exponential" schedule: lr at max_steps / lr, (0, 1]
@@ -38,6 +53,21 @@ struct TrainOptions {
   int occupancy_update_every = 16;       // steps between occupancy-grid updates, >= 1
   int occupancy_warmup_steps = 256;      // before this step updates evaluate every cell
   std::uint64_t seed = 1;                // base seed of all randomness
+  int rank = 0;                          // this process in a data-parallel run, in [0, world_size)
+  int world_size = 1;                    // processes sharing a step; each draws batch_size /
+                                         // world_size rays (batch_size a multiple of it)
+};
+
+/// Per-step callbacks of NerfTrainer::step() for data-parallel training; each may be empty.
+struct StepHooks {
+  /// Called after loss.backward() and before the optimiser step with the field's parameters,
+  /// whose grad() hold this process's gradients of its batch share: average them over the
+  /// processes here (an all-reduce sum divided by world_size), in place.
+  std::function<void(const std::vector<torch::Tensor>& parameters)> after_backward;
+  /// Called after each occupancy-grid refresh with the grid's (G, G, G) float32 estimates: make
+  /// them agree over the processes here (e.g. an all-reduce max), in place; the occupied
+  /// bitfield is rebuilt from them after the call.
+  std::function<void(torch::Tensor& estimates)> after_grid_update;
 };
 
 /// Throws std::invalid_argument naming the first bad field.
@@ -68,8 +98,16 @@ class NerfTrainer {
   NerfTrainer(NerfTrainer&&) noexcept;
   NerfTrainer& operator=(NerfTrainer&&) noexcept;
 
-  /// One optimisation step (occupancy update first when due).
+  /// One optimisation step (occupancy update first when due), calling the StepHooks.
   StepStats step();
+  /// Installs the per-step callbacks (replacing earlier ones).
+  void set_step_hooks(StepHooks hooks) { hooks_ = std::move(hooks); }
+
+  /// Passes every tensor that must agree between processes (the field's parameters and buffers,
+  /// then the occupancy estimates when there is a grid) to `sync`, which overwrites them in place
+  /// (e.g. a broadcast from rank 0); the grid's bitfield is then rebuilt. run_training calls it
+  /// at the start of a run and after a resume.
+  void synchronize(const std::function<void(std::vector<torch::Tensor>& tensors)>& sync);
 
   std::int64_t steps_done() const { return step_; }
   /// Training wall time accumulated over step() calls, checkpoints included (seconds).
@@ -77,6 +115,10 @@ class NerfTrainer {
   RadianceField& field() { return *field_; }
   std::shared_ptr<RadianceField> field_ptr() const { return field_; }
   const OccupancyGrid* grid() const { return grid_ ? &*grid_ : nullptr; }
+  const NerfSamplerOptions& sampler() const { return sampler_; }
+  const TrainOptions& options() const { return options_; }
+  /// (3) float32 background colour.
+  const torch::Tensor& background() const { return background_; }
   double learning_rate(std::int64_t step) const;
 
   /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time).
@@ -99,6 +141,7 @@ class NerfTrainer {
   TrainOptions options_;
   torch::Tensor pixels_, origins_, directions_, background_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
+  StepHooks hooks_;
   std::int64_t step_ = 0;
   double elapsed_ = 0;
 };

@@ -1,9 +1,9 @@
 #pragma once
-// Image quality metrics for NeRF evaluation.
+// Image quality metrics (PSNR, SSIM) for every renderer, tool and benchmark.
 
 #include <torch/types.h>
 
-namespace vc3d::rendering::nerf {
+namespace vc3d::rendering {
 
 /// PSNR in dB of `image` against `reference`, both (H, W, C) in [0, 1]:
 /// -10 log10(mean((image - reference)^2)); +inf when identical. TORCH_CHECKs equal shapes.
@@ -14,4 +14,4 @@ double psnr(const torch::Tensor& image, const torch::Tensor& reference);
 /// averaged. image and reference (H, W, C) in [0, 1], H and W >= 11. TORCH_CHECKs shapes.
 double ssim(const torch::Tensor& image, const torch::Tensor& reference);
 
-}  // namespace vc3d::rendering::nerf
+}  // namespace vc3d::rendering

@@ -1,11 +1,11 @@
-#include "vc3d/rendering/nerf/image_metrics.h"
+#include "vc3d/rendering/image_metrics.h"
 
 #include <cmath>
 #include <limits>
 
 #include <torch/utils.h>
 
-namespace vc3d::rendering::nerf {
+namespace vc3d::rendering {
 
 double psnr(const torch::Tensor& image, const torch::Tensor& reference) {
   TORCH_CHECK(image.sizes() == reference.sizes(), "psnr: shapes differ, ", image.sizes(), " vs ",
@@ -35,4 +35,4 @@ double ssim(const torch::Tensor& image, const torch::Tensor& reference) {
   return map.mean().item<double>();
 }
 
-}  // namespace vc3d::rendering::nerf
+}  // namespace vc3d::rendering

@@ -1,0 +1,110 @@
+#include "vc3d/rendering/nerf/training_loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "vc3d/common/check.h"
+#include "vc3d/common/interrupt.h"
+#include "vc3d/rendering/image_metrics.h"
+#include "vc3d/rendering/rays.h"
+
+namespace vc3d::rendering::nerf {
+
+void validate(const TrainingLoopOptions& o) {
+  common::require(o.max_minutes >= 0, "TrainingLoopOptions.max_minutes", o.max_minutes, ">= 0");
+  common::require(o.checkpoint_every >= 1, "TrainingLoopOptions.checkpoint_every",
+                  o.checkpoint_every, ">= 1");
+  common::require(o.validate_every >= 1, "TrainingLoopOptions.validate_every", o.validate_every,
+                  ">= 1");
+  common::require(o.log_every >= 1, "TrainingLoopOptions.log_every", o.log_every, ">= 1");
+  common::require(o.render_chunk >= 1, "TrainingLoopOptions.render_chunk", o.render_chunk, ">= 1");
+}
+
+double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int64_t chunk) {
+  double sum = 0;
+  trainer.field().eval();
+  for (std::size_t v = 0; v < views.cameras.size(); ++v) {
+    const RayBundle rays = get_rays_for_image(views.cameras[v]);
+    const auto r = render_rays_chunked(trainer.field(), rays.origins.to(torch::kFloat),
+                                       rays.directions.to(torch::kFloat), trainer.sampler(),
+                                       trainer.grid(), trainer.background(), chunk);
+    const auto& size = views.cameras[v].image_size;
+    sum += psnr(r.rgb.view({size.height, size.width, 3}), views.images[v]);
+  }
+  trainer.field().train();
+  return sum / double(views.cameras.size());
+}
+
+TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& checkpoint_dir,
+                             const TrainingLoopOptions& options, const BlenderSplit* validation,
+                             const TrainingHooks& hooks) {
+  validate(options);
+  if (validation && validation->cameras.empty()) validation = nullptr;
+  trainer.synchronize(hooks.synchronize);
+  const std::filesystem::path last = checkpoint_dir / "checkpoint.pt";
+  auto save = [&](const std::filesystem::path& path) {
+    if (!options.write_checkpoints) return;
+    trainer.save_checkpoint(path);
+    if (hooks.on_checkpoint) hooks.on_checkpoint(path);
+  };
+  // Timed checkpoints still ahead of the (possibly resumed) trainer, earliest first.
+  std::vector<double> pending = options.checkpoint_minutes;
+  std::sort(pending.begin(), pending.end());
+  pending.erase(std::remove_if(pending.begin(), pending.end(),
+                               [&](double m) { return m * 60 <= trainer.elapsed_seconds(); }),
+                pending.end());
+  const std::int64_t total = trainer.options().max_steps;
+  const double budget_s = options.max_minutes * 60;
+  TrainingProgress acc;
+  int acc_n = 0;
+  TrainingSummary summary;
+  InterruptibleScope interruptible;  // a signal stops the loop after its step
+  while (trainer.steps_done() < total && (budget_s <= 0 || trainer.elapsed_seconds() < budget_s)) {
+    const StepStats st = trainer.step();
+    acc.loss += st.loss;
+    acc.samples_per_ray += double(st.n_samples) / st.n_rays;
+    acc.density_samples_per_ray += double(st.n_density_samples) / st.n_rays;
+    ++acc_n;
+    const std::int64_t k = trainer.steps_done();
+    if (k % options.log_every == 0 || k == total) {
+      TrainingProgress report;
+      report.step = k;
+      report.max_steps = total;
+      report.elapsed_s = trainer.elapsed_seconds();
+      report.loss = acc.loss / acc_n;
+      report.lr = st.lr;
+      report.samples_per_ray = acc.samples_per_ray / acc_n;
+      report.density_samples_per_ray = acc.density_samples_per_ray / acc_n;
+      if (trainer.grid()) report.occupancy = trainer.grid()->occupancy();
+      if (k % options.validate_every == 0 && validation)
+        report.val_psnr = validation_psnr(trainer, *validation, options.render_chunk);
+      if (hooks.on_progress) hooks.on_progress(report);
+      acc = TrainingProgress();
+      acc_n = 0;
+    }
+    if (interrupt_requested()) {
+      save(last);
+      summary.interrupted = true;
+      break;
+    }
+    if (k % options.checkpoint_every == 0) save(last);
+    while (!pending.empty() && trainer.elapsed_seconds() >= pending.front() * 60) {
+      std::ostringstream name;
+      name << "checkpoint_" << std::fixed << std::setprecision(0) << pending.front() << "min.pt";
+      save(checkpoint_dir / name.str());
+      pending.erase(pending.begin());
+    }
+  }
+  summary.steps = trainer.steps_done();
+  summary.elapsed_s = trainer.elapsed_seconds();
+  summary.final_val_psnr = std::numeric_limits<double>::quiet_NaN();
+  if (summary.interrupted) return summary;
+  if (validation) summary.final_val_psnr = validation_psnr(trainer, *validation, options.render_chunk);
+  save(last);
+  return summary;
+}
+
+}  // namespace vc3d::rendering::nerf
