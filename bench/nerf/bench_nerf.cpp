@@ -14,7 +14,6 @@
 #include "nerf_recipe.h"
 #include "tool_main.h"
 #include "vc3d/rendering/image_metrics.h"
-#include "vc3d/rendering/rays.h"
 
 namespace fs = std::filesystem;
 namespace rn = vc3d::rendering::nerf;
@@ -40,14 +39,12 @@ struct Render {
 Render render_views(rn::RadianceField& field, const NerfRecipe& r, const rn::NerfSamplerOptions& s,
                     const rn::OccupancyGrid* grid, const rn::BlenderSplit& test, int n_views) {
   Render out;
-  field.eval();
   const auto t0 = std::chrono::steady_clock::now();
   for (int v = 0; v < n_views; ++v) {
-    const auto rays = vr::get_rays_for_image(test.cameras[v]);
-    const auto res = rn::render_rays_chunked(field, rays.origins, rays.directions, s, grid,
-                                             vc3d::tools::nerf::background_tensor(r), r.loop.render_chunk);
-    out.psnr += vr::psnr(res.rgb.view({test.height, test.width, 3}), test.images[v]) / n_views;
-    out.rays += rays.origins.size(0);
+    const auto res = rn::render_image(field, test.cameras[v], s, grid,
+                                      vc3d::tools::nerf::background_tensor(r), r.loop.render_chunk);
+    out.psnr += vr::psnr(res.rgb, test.images[v]) / n_views;
+    out.rays += res.opacity.numel();
     out.samples += res.n_samples + res.n_density_samples;
   }
   out.seconds = seconds_since(t0);

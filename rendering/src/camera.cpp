@@ -24,10 +24,9 @@ std::string vec_str(const Vec3& v) {
 }
 
 void check_image_size(ImageSize size, const char* who) {
-  if (size.width <= 0 || size.height <= 0) {
+  if (size.width <= 0 || size.height <= 0)
     throw std::invalid_argument(std::string(who) + ": image_size " + std::to_string(size.width) +
                                 "x" + std::to_string(size.height) + " must be positive");
-  }
 }
 
 }  // namespace
@@ -45,42 +44,35 @@ PerspectiveCamera PerspectiveCamera::to(torch::Dtype dtype) const {
 }
 
 void check_camera(const PerspectiveCamera& camera) {
-  if (!camera.R.defined() || camera.R.dim() != 2 || camera.R.size(0) != 3 || camera.R.size(1) != 3) {
+  if (!camera.R.defined() || camera.R.dim() != 2 || camera.R.size(0) != 3 || camera.R.size(1) != 3)
     throw std::invalid_argument("camera.R must be a (3, 3) tensor");
-  }
-  if (!camera.T.defined() || camera.T.dim() != 1 || camera.T.size(0) != 3) {
+  if (!camera.T.defined() || camera.T.dim() != 1 || camera.T.size(0) != 3)
     throw std::invalid_argument("camera.T must be a (3,) tensor");
-  }
-  if (!camera.R.is_floating_point() || camera.R.scalar_type() != camera.T.scalar_type()) {
+  if (!camera.R.is_floating_point() || camera.R.scalar_type() != camera.T.scalar_type())
     throw std::invalid_argument("camera.R and camera.T must share one floating dtype");
-  }
-  if (!(camera.focal_length[0] > 0) || !(camera.focal_length[1] > 0)) {
+  if (!(camera.focal_length[0] > 0) || !(camera.focal_length[1] > 0))
     throw std::invalid_argument("camera.focal_length (" + std::to_string(camera.focal_length[0]) +
                                 ", " + std::to_string(camera.focal_length[1]) +
                                 ") must be positive");
-  }
   check_image_size(camera.image_size, "camera");
 }
 
 PerspectiveCamera look_at(const Vec3& eye, const Vec3& at, const Vec3& up, double focal,
                           ImageSize image_size) {
-  if (!(focal > 0)) {
+  if (!(focal > 0))
     throw std::invalid_argument("look_at: focal " + std::to_string(focal) + " must be positive");
-  }
   check_image_size(image_size, "look_at");
   const Vec3 forward = sub(at, eye);
   const double fn = norm(forward);
-  if (!(fn > 1e-12)) {
+  if (!(fn > 1e-12))
     throw std::invalid_argument("look_at: eye " + vec_str(eye) + " coincides with at " +
                                 vec_str(at));
-  }
   const Vec3 z = scale(forward, 1.0 / fn);
   Vec3 x = cross(up, z);
   const double xn = norm(x);
-  if (!(xn > 1e-9 * std::max(1.0, norm(up)))) {
+  if (!(xn > 1e-9 * std::max(1.0, norm(up))))
     throw std::invalid_argument("look_at: up " + vec_str(up) +
                                 " is parallel to the viewing direction " + vec_str(z));
-  }
   x = scale(x, 1.0 / xn);
   const Vec3 y = cross(z, x);
   auto opts = torch::TensorOptions().dtype(torch::kDouble);
@@ -99,14 +91,12 @@ PerspectiveCamera look_at(const Vec3& eye, const Vec3& at, const Vec3& up, doubl
 }
 
 std::vector<PerspectiveCamera> orbit_cameras(const OrbitOptions& options) {
-  if (options.n_views <= 0) {
+  if (options.n_views <= 0)
     throw std::invalid_argument("orbit_cameras: n_views " + std::to_string(options.n_views) +
                                 " must be positive");
-  }
-  if (!(options.radius > 0)) {
+  if (!(options.radius > 0))
     throw std::invalid_argument("orbit_cameras: radius " + std::to_string(options.radius) +
                                 " must be positive");
-  }
   std::vector<PerspectiveCamera> cameras;
   cameras.reserve(options.n_views);
   const double two_pi = 2.0 * M_PI;
@@ -133,13 +123,11 @@ PerspectiveCamera camera_from_blender(const torch::Tensor& c2w, double camera_an
     throw std::invalid_argument("camera_from_blender: c2w must be (4, 4) or (3, 4), got " +
                                 (c2w.defined() ? c10::str(c2w.sizes()) : std::string("undefined")));
   }
-  if (!c2w.is_floating_point()) {
+  if (!c2w.is_floating_point())
     throw std::invalid_argument("camera_from_blender: c2w must have a floating dtype");
-  }
-  if (!(camera_angle_x > 0 && camera_angle_x < M_PI)) {
+  if (!(camera_angle_x > 0 && camera_angle_x < M_PI))
     throw std::invalid_argument("camera_from_blender: camera_angle_x " +
                                 std::to_string(camera_angle_x) + " must lie in (0, pi)");
-  }
   check_image_size(image_size, "camera_from_blender");
   const torch::Tensor m = c2w.detach().to(torch::kCPU);
   const torch::Tensor rot = m.index({torch::indexing::Slice(0, 3), torch::indexing::Slice(0, 3)});

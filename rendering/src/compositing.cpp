@@ -33,26 +33,17 @@ scalar_t optical_depth(scalar_t delta, scalar_t sigma) {
   return delta > 0 ? sigma * delta : scalar_t(0);
 }
 
-// Where the samples of each ray lie: [offsets[r], offsets[r + 1]) (the dense (..., S) layout is
-// offsets = S * arange(R + 1)); `initial` (R) optical depths before each ray's first sample, or
-// null for 0.
-struct RayLayout {
-  const std::int64_t* offsets;
-  const double* initial;
-  std::int64_t begin(std::int64_t r) const { return offsets[r]; }
-  std::int64_t end(std::int64_t r) const { return offsets[r + 1]; }
-  double depth0(std::int64_t r) const { return initial ? initial[r] : 0.0; }
-};
-
+// Ray r owns samples [off[r], off[r + 1]) (the dense (..., S) layout is off = S * arange(R + 1));
+// init (R) holds optical depths before each ray's first sample, or is null for 0.
 // One pass per ray: the exclusive sum of optical depths is accumulated in double and never
 // formed by subtraction, so T_i stays accurate after a huge tau; no per-sample temporaries.
 template <typename scalar_t>
 void weights_forward_kernel(const scalar_t* d, const scalar_t* s, scalar_t* w, std::int64_t rays,
-                            const RayLayout& layout) {
+                            const std::int64_t* off, const double* init) {
   at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t first, std::int64_t last) {
     for (std::int64_t r = first; r < last; ++r) {
-      double depth = layout.depth0(r);  // sum_{j<i} tau_j
-      for (std::int64_t i = layout.begin(r); i < layout.end(r); ++i) {
+      double depth = init ? init[r] : 0.0;  // sum_{j<i} tau_j
+      for (std::int64_t i = off[r]; i < off[r + 1]; ++i) {
         const scalar_t tau = optical_depth(d[i], s[i]);
         w[i] = std::exp(static_cast<scalar_t>(-depth)) * -std::expm1(-tau);
         depth += tau;
@@ -68,13 +59,13 @@ void weights_forward_kernel(const scalar_t* d, const scalar_t* s, scalar_t* w, s
 template <typename scalar_t>
 void weights_backward_kernel(const scalar_t* d, const scalar_t* s, const scalar_t* w,
                              const scalar_t* g, scalar_t* gd, scalar_t* gs, std::int64_t rays,
-                             const RayLayout& layout) {
+                             const std::int64_t* off, const double* init) {
   at::parallel_for(0, rays, kRaysPerTask, [&](std::int64_t first, std::int64_t last) {
     std::vector<scalar_t> t_next;  // T_{k+1}
     for (std::int64_t r = first; r < last; ++r) {
-      const std::int64_t b = layout.begin(r), e = layout.end(r);
+      const std::int64_t b = off[r], e = off[r + 1];
       t_next.resize(static_cast<std::size_t>(e - b));
-      double depth = layout.depth0(r);
+      double depth = init ? init[r] : 0.0;
       for (std::int64_t i = b; i < e; ++i) {
         depth += optical_depth(d[i], s[i]);
         t_next[i - b] = std::exp(static_cast<scalar_t>(-depth));
@@ -105,7 +96,7 @@ class WeightsFunction : public torch::autograd::Function<WeightsFunction> {
     AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "compute_weights_forward", [&] {
       weights_forward_kernel<scalar_t>(d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(),
                                        w.data_ptr<scalar_t>(), offsets.size(0) - 1,
-                                       layout(offsets, initial));
+                                       offsets.data_ptr<std::int64_t>(), initial_ptr(initial));
     });
     return w;
   }
@@ -123,15 +114,14 @@ class WeightsFunction : public torch::autograd::Function<WeightsFunction> {
           d.data_ptr<scalar_t>(), s.data_ptr<scalar_t>(), w.data_ptr<scalar_t>(),
           g.data_ptr<scalar_t>(), want_d ? grad_d.data_ptr<scalar_t>() : nullptr,
           want_s ? grad_s.data_ptr<scalar_t>() : nullptr, saved[3].size(0) - 1,
-          layout(saved[3], saved[4]));
+          saved[3].data_ptr<std::int64_t>(), initial_ptr(saved[4]));
     });
     return {grad_d, grad_s, torch::Tensor(), torch::Tensor()};
   }
 
  private:
-  static RayLayout layout(const torch::Tensor& offsets, const torch::Tensor& initial) {
-    return {offsets.data_ptr<std::int64_t>(),
-            initial.numel() > 0 ? initial.data_ptr<double>() : nullptr};
+  static const double* initial_ptr(const torch::Tensor& t) {
+    return t.numel() > 0 ? t.data_ptr<double>() : nullptr;
   }
 };
 
@@ -188,10 +178,9 @@ torch::Tensor compute_weights_packed(const torch::Tensor& deltas, const torch::T
   const auto dtype = torch::promote_types(deltas.scalar_type(), densities.scalar_type());
   TORCH_CHECK(dtype == torch::kFloat || dtype == torch::kDouble,
               "compute_weights_packed: float32 or float64 inputs expected, got ", dtype);
-  const torch::Tensor initial =
-      initial_optical_depth.defined()
-          ? initial_optical_depth.detach().to(torch::kDouble).contiguous()
-          : torch::empty({0}, torch::kDouble);
+  const torch::Tensor initial = initial_optical_depth.defined()
+                                    ? initial_optical_depth.detach().to(torch::kDouble).contiguous()
+                                    : torch::empty({0}, torch::kDouble);
   return WeightsFunction::apply(deltas.to(dtype), densities.to(dtype), off, initial);
 }
 

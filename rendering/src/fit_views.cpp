@@ -13,17 +13,14 @@ namespace vc3d::rendering {
 double fit_views(Field& field, const Sampler& sampler, const std::vector<PosedImage>& views,
                  const FitViewsOptions& options, const FitProgress& progress) {
   if (views.empty()) throw std::invalid_argument("fit_views: no views");
-  if (options.num_epochs <= 0) {
+  if (options.num_epochs <= 0)
     throw std::invalid_argument("fit_views: num_epochs " + std::to_string(options.num_epochs) +
                                 " must be positive");
-  }
-  if (options.batch_size <= 0) {
+  if (options.batch_size <= 0)
     throw std::invalid_argument("fit_views: batch_size " + std::to_string(options.batch_size) +
                                 " must be positive");
-  }
-  if (!(options.lr > 0)) {
+  if (!(options.lr > 0))
     throw std::invalid_argument("fit_views: lr " + std::to_string(options.lr) + " must be positive");
-  }
   for (std::size_t i = 0; i < views.size(); ++i) {
     const auto& v = views[i];
     check_camera(v.camera);

@@ -17,27 +17,23 @@ RayBundle RayBundle::slice(std::int64_t begin, std::int64_t end) const {
 }
 
 void check_ray_bundle(const RayBundle& rays) {
-  if (!rays.origins.defined() || rays.origins.dim() != 2 || rays.origins.size(1) != 3) {
+  if (!rays.origins.defined() || rays.origins.dim() != 2 || rays.origins.size(1) != 3)
     throw std::invalid_argument("RayBundle.origins must be (R, 3)");
-  }
-  if (!rays.directions.defined() || rays.directions.sizes() != rays.origins.sizes()) {
+  if (!rays.directions.defined() || rays.directions.sizes() != rays.origins.sizes())
     throw std::invalid_argument("RayBundle.directions must be (R, 3) like origins");
-  }
   if (!rays.origins.is_floating_point() ||
       rays.origins.scalar_type() != rays.directions.scalar_type()) {
     throw std::invalid_argument("RayBundle origins and directions must share a floating dtype");
   }
-  if (rays.sample_points.defined() != rays.sample_lengths.defined()) {
+  if (rays.sample_points.defined() != rays.sample_lengths.defined())
     throw std::invalid_argument("RayBundle.sample_points and sample_lengths must both be set or "
                                 "both undefined");
-  }
   if (rays.sample_lengths.defined()) {
     const auto R = rays.origins.size(0);
-    if (rays.sample_lengths.dim() != 2 || rays.sample_lengths.size(0) != R) {
+    if (rays.sample_lengths.dim() != 2 || rays.sample_lengths.size(0) != R)
       throw std::invalid_argument("RayBundle.sample_lengths must be (R, S) with R = " +
                                   std::to_string(R) + ", got " +
                                   c10::str(rays.sample_lengths.sizes()));
-    }
     const auto S = rays.sample_lengths.size(1);
     if (rays.sample_points.dim() != 3 || rays.sample_points.size(0) != R ||
         rays.sample_points.size(1) != S || rays.sample_points.size(2) != 3) {
@@ -49,11 +45,10 @@ void check_ray_bundle(const RayBundle& rays) {
 }
 
 torch::Tensor get_pixels_from_image(ImageSize image_size, const PerspectiveCamera& camera) {
-  if (image_size.width <= 0 || image_size.height <= 0) {
+  if (image_size.width <= 0 || image_size.height <= 0)
     throw std::invalid_argument("get_pixels_from_image: image_size " +
                                 std::to_string(image_size.width) + "x" +
                                 std::to_string(image_size.height) + " must be positive");
-  }
   const auto dtype = camera.R.defined() ? camera.R.scalar_type() : torch::kFloat;
   auto opts = torch::TensorOptions().dtype(dtype);
   const torch::Tensor x = torch::linspace(1.0, -1.0, image_size.width, opts);
@@ -70,10 +65,9 @@ torch::Tensor get_random_pixels_from_image(std::int64_t n, ImageSize image_size,
                                            c10::optional<at::Generator> generator,
                                            torch::Tensor* pixel_indices) {
   const std::int64_t total = image_size.width * image_size.height;
-  if (n <= 0 || n > total) {
+  if (n <= 0 || n > total)
     throw std::invalid_argument("get_random_pixels_from_image: n " + std::to_string(n) +
                                 " must lie in [1, " + std::to_string(total) + "]");
-  }
   const torch::Tensor grid = get_pixels_from_image(image_size, camera);
   const torch::Tensor idx = torch::randperm(total, generator, torch::kLong).slice(0, 0, n);
   if (pixel_indices) *pixel_indices = idx;

@@ -23,10 +23,9 @@ void check_points(const torch::Tensor& points, const char* who) {
 
 BoxSdf::BoxSdf(const std::array<double, 3>& center, const std::array<double, 3>& side_lengths) {
   for (int i = 0; i < 3; ++i) {
-    if (!(side_lengths[i] > 0)) {
+    if (!(side_lengths[i] > 0))
       throw std::invalid_argument("BoxSdf: side_lengths[" + std::to_string(i) + "] = " +
                                   std::to_string(side_lengths[i]) + " must be positive");
-    }
   }
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   side_lengths_ = register_parameter(
@@ -44,10 +43,9 @@ torch::Tensor BoxSdf::forward(const torch::Tensor& points) {
 }
 
 SphereSdf::SphereSdf(const std::array<double, 3>& center, double radius) {
-  if (!(radius > 0)) {
+  if (!(radius > 0))
     throw std::invalid_argument("SphereSdf: radius " + std::to_string(radius) +
                                 " must be positive");
-  }
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   radius_ = register_parameter("radius", vec({radius}));
 }
@@ -59,10 +57,9 @@ torch::Tensor SphereSdf::forward(const torch::Tensor& points) {
 }
 
 TorusSdf::TorusSdf(const std::array<double, 3>& center, const std::array<double, 2>& radii) {
-  if (!(radii[0] > 0) || !(radii[1] > 0)) {
+  if (!(radii[0] > 0) || !(radii[1] > 0))
     throw std::invalid_argument("TorusSdf: radii (" + std::to_string(radii[0]) + ", " +
                                 std::to_string(radii[1]) + ") must both be positive");
-  }
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   radii_ = register_parameter("radii", vec({radii[0], radii[1]}));
 }
@@ -95,14 +92,12 @@ torch::Tensor sdf_optical_depth(const torch::Tensor& sdf, double alpha, double b
 SdfVolume::SdfVolume(std::shared_ptr<SdfShape> shape, SdfVolumeOptions options)
     : shape_(std::move(shape)), options_(options) {
   if (!shape_) throw std::invalid_argument("SdfVolume: shape is null");
-  if (!(options_.alpha > 0 && options_.alpha <= 1)) {
+  if (!(options_.alpha > 0 && options_.alpha <= 1))
     throw std::invalid_argument("SdfVolume: alpha " + std::to_string(options_.alpha) +
                                 " must lie in (0, 1]");
-  }
-  if (!(options_.beta > 0)) {
+  if (!(options_.beta > 0))
     throw std::invalid_argument("SdfVolume: beta " + std::to_string(options_.beta) +
                                 " must be positive");
-  }
   register_module("sdf", shape_);
   feature_ = register_parameter(
       "feature", vec({options_.feature[0], options_.feature[1], options_.feature[2]}));

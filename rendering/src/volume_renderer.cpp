@@ -16,21 +16,15 @@ RenderOutput render_chunk(Field& field, const Sampler& sampler, const RayBundle&
   const auto R = sampled.size();
   const auto S = sampled.sample_lengths.size(1);
   const FieldOutput out = field.forward(sampled);
-  if (!out.density.defined() || out.density.dim() != 2 || out.density.size(0) != R ||
-      out.density.size(1) != S) {
-    throw std::runtime_error("render: the field returned density of shape " +
-                             (out.density.defined() ? c10::str(out.density.sizes())
-                                                    : std::string("undefined")) +
-                             ", expected (" + std::to_string(R) + ", " + std::to_string(S) + ")");
-  }
-  if (!out.color.defined() || out.color.dim() != 3 || out.color.size(0) != R ||
-      out.color.size(1) != S) {
-    throw std::runtime_error("render: the field returned colour of shape " +
-                             (out.color.defined() ? c10::str(out.color.sizes())
-                                                  : std::string("undefined")) +
-                             ", expected (" + std::to_string(R) + ", " + std::to_string(S) +
-                             ", C)");
-  }
+  auto check = [&](const torch::Tensor& t, const char* what, int dim, const char* expected) {
+    if (!t.defined() || t.dim() != dim || t.size(0) != R || t.size(1) != S)
+      throw std::runtime_error(std::string("render: the field returned ") + what + " of shape " +
+                               (t.defined() ? c10::str(t.sizes()) : std::string("undefined")) +
+                               ", expected (" + std::to_string(R) + ", " + std::to_string(S) +
+                               expected);
+  };
+  check(out.density, "density", 2, ")");
+  check(out.color, "colour", 3, ", C)");
   const torch::Tensor deltas = deltas_from_lengths(sampled.sample_lengths);
   const torch::Tensor weights = compute_weights(deltas, out.density.to(deltas.scalar_type()));
   RenderOutput result;
@@ -49,10 +43,9 @@ RenderOutput render_chunk(Field& field, const Sampler& sampler, const RayBundle&
 
 RenderOutput render(Field& field, const Sampler& sampler, const RayBundle& rays,
                     const RenderOptions& options) {
-  if (options.chunk_size <= 0) {
+  if (options.chunk_size <= 0)
     throw std::invalid_argument("render: chunk_size " + std::to_string(options.chunk_size) +
                                 " must be positive");
-  }
   RayBundle bare;
   bare.origins = rays.origins;
   bare.directions = rays.directions;

@@ -17,7 +17,6 @@
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/image_metrics.h"
-#include "vc3d/rendering/rays.h"
 
 namespace fs = std::filesystem;
 namespace rn = vc3d::rendering::nerf;
@@ -26,20 +25,6 @@ using vc3d::tools::UsageError;
 using vc3d::tools::nerf::NerfRecipe;
 
 namespace {
-
-// Renders one camera's image (H, W, 3) with the field.
-torch::Tensor render_view(rn::RadianceField& field, const NerfRecipe& recipe,
-                          const rn::OccupancyGrid* grid, const vr::PerspectiveCamera& camera,
-                          std::int64_t* samples = nullptr) {
-  const vr::RayBundle rays = vr::get_rays_for_image(camera);
-  field.eval();
-  const auto r = rn::render_rays_chunked(field, rays.origins.to(torch::kFloat),
-                                         rays.directions.to(torch::kFloat), recipe.sampler, grid,
-                                         vc3d::tools::nerf::background_tensor(recipe),
-                                         recipe.loop.render_chunk);
-  if (samples) *samples += r.n_samples + r.n_density_samples;
-  return r.rgb.view({camera.image_size.height, camera.image_size.width, 3});
-}
 
 std::string format(double v, int digits = 2) {
   std::ostringstream s;
@@ -54,6 +39,15 @@ struct LoadedModel {
   fs::path weights;
   std::int64_t steps = 0;
 };
+
+// Renders one camera's image (H, W, 3) with the model, adding its samples to `samples`.
+torch::Tensor render_view(LoadedModel& m, const NerfRecipe& recipe,
+                          const vr::PerspectiveCamera& camera, std::int64_t& samples) {
+  const auto r = rn::render_image(*m.field, camera, recipe.sampler, m.grid ? &*m.grid : nullptr,
+                                  vc3d::tools::nerf::background_tensor(recipe), recipe.loop.render_chunk);
+  samples += r.n_samples + r.n_density_samples;
+  return r.rgb;
+}
 
 LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
   LoadedModel m;
@@ -190,8 +184,7 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   double seconds = 0;  // rendering only, not the metrics
   for (std::int64_t v = 0; v < V; ++v) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto image = render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
-                                   test.cameras[v], &samples);
+    const auto image = render_view(model, recipe, test.cameras[v], samples);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double p = vr::psnr(image, test.images[v]);
     const double s = vr::ssim(image, test.images[v]);
@@ -248,8 +241,7 @@ int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t samples = 0;
   for (std::size_t i = 0; i < cameras.size(); ++i) {
-    frames.push_back(render_view(*model.field, recipe, model.grid ? &*model.grid : nullptr,
-                                 cameras[i], &samples));
+    frames.push_back(render_view(model, recipe, cameras[i], samples));
     progress.update(i + 1);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

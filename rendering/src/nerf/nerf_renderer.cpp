@@ -1,6 +1,5 @@
 #include "vc3d/rendering/nerf/nerf_renderer.h"
 
-#include <sstream>
 #include <stdexcept>
 
 #include <torch/utils.h>
@@ -9,6 +8,7 @@
 #include "vc3d/rendering/nerf/inverse_cdf.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
+#include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -233,6 +233,21 @@ NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& 
   out.opacity = torch::cat(opacity);
   out.depth = torch::cat(depth);
   return out;
+}
+
+NerfRenderResult render_image(RadianceField& field, const PerspectiveCamera& camera,
+                              const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
+                              const torch::Tensor& background, std::int64_t chunk) {
+  const RayBundle rays = get_rays_for_image(camera);
+  field.eval();
+  NerfRenderResult r = render_rays_chunked(field, rays.origins.to(torch::kFloat),
+                                           rays.directions.to(torch::kFloat), sampler, grid,
+                                           background, chunk);
+  const auto H = camera.image_size.height, W = camera.image_size.width;
+  r.rgb = r.rgb.view({H, W, 3});
+  r.opacity = r.opacity.view({H, W});
+  r.depth = r.depth.view({H, W});
+  return r;
 }
 
 }  // namespace vc3d::rendering::nerf

@@ -1,7 +1,6 @@
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 
 #include <algorithm>
-#include <sstream>
 #include <stdexcept>
 
 #include <torch/utils.h>

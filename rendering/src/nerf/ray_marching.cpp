@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
 #include <omp.h>
+
+#include "vc3d/common/check.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -76,19 +77,12 @@ struct Marcher {
 }  // namespace
 
 void validate(const MarchOptions& o) {
-  for (int a = 0; a < 3; ++a) {
-    if (!(o.aabb[a + 3] > o.aabb[a])) {
-      std::ostringstream s;
-      s << "MarchOptions.aabb: max " << o.aabb[a + 3] << " <= min " << o.aabb[a] << " on axis " << a;
-      throw std::invalid_argument(s.str());
-    }
-  }
-  if (!(o.step_size > 0))
-    throw std::invalid_argument("MarchOptions.step_size = " + std::to_string(o.step_size) +
-                                ", expected > 0");
-  if (o.max_samples_per_ray < 0)
-    throw std::invalid_argument("MarchOptions.max_samples_per_ray = " +
-                                std::to_string(o.max_samples_per_ray) + ", expected >= 0");
+  for (int a = 0; a < 3; ++a)
+    common::require(o.aabb[a + 3] > o.aabb[a], "MarchOptions.aabb max - min on axis " +
+                    std::to_string(a), o.aabb[a + 3] - o.aabb[a], "> 0");
+  common::require(o.step_size > 0, "MarchOptions.step_size", o.step_size, "> 0");
+  common::require(o.max_samples_per_ray >= 0, "MarchOptions.max_samples_per_ray",
+                  o.max_samples_per_ray, ">= 0");
 }
 
 PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& directions,
@@ -162,13 +156,9 @@ PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& dire
 }
 
 PackedSamples uniform_samples(std::int64_t n_rays, double t_min, double t_max, int n_samples) {
-  if (n_rays < 0) throw std::invalid_argument("uniform_samples: n_rays = " + std::to_string(n_rays) + ", expected >= 0");
-  if (n_samples < 1)
-    throw std::invalid_argument("uniform_samples: n_samples = " + std::to_string(n_samples) +
-                                ", expected >= 1");
-  if (!(t_max > t_min))
-    throw std::invalid_argument("uniform_samples: t_max = " + std::to_string(t_max) +
-                                ", expected > t_min = " + std::to_string(t_min));
+  common::require(n_rays >= 0, "uniform_samples: n_rays", n_rays, ">= 0");
+  common::require(n_samples >= 1, "uniform_samples: n_samples", n_samples, ">= 1");
+  common::require(t_max > t_min, "uniform_samples: t_max", t_max, "> t_min = " + std::to_string(t_min));
   const auto edges = torch::linspace(t_min, t_max, n_samples + 1, torch::kFloat);
   const auto starts = edges.narrow(0, 0, n_samples).expand({n_rays, n_samples});
   const auto ends = edges.narrow(0, 1, n_samples).expand({n_rays, n_samples});

@@ -2,7 +2,7 @@
 
 #include <chrono>
 #include <cmath>
-#include <sstream>
+#include <functional>
 #include <stdexcept>
 
 #include <ATen/CPUGeneratorImpl.h>
@@ -42,6 +42,21 @@ torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path
                      std::string(e.what()).substr(0, 120) + ")");
   }
   return ar;
+}
+
+// A weights file (format, field, grid, step) plus what `extra` adds, written atomically.
+void write_archive(const std::filesystem::path& path, RadianceField& field,
+                   const OccupancyGrid* grid, std::int64_t steps,
+                   const std::function<void(torch::serialize::OutputArchive&)>& extra) {
+  torch::serialize::OutputArchive ar, field_ar;
+  ar.write("format", c10::IValue(std::string(kFormat)));
+  ar.write("field_description", c10::IValue(field.describe()));
+  ar.write("step", torch::tensor(steps, torch::kLong));
+  if (extra) extra(ar);
+  field.save(field_ar);
+  ar.write("field", field_ar);
+  if (grid) ar.write("occupancy", grid->estimates());
+  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
 }
 
 void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path& path,
@@ -192,18 +207,12 @@ void NerfTrainer::synchronize(
 }
 
 void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
-  torch::serialize::OutputArchive ar;
-  ar.write("format", c10::IValue(std::string(kFormat)));
-  ar.write("field_description", c10::IValue(field_->describe()));
-  ar.write("step", torch::tensor(step_, torch::kLong));
-  ar.write("elapsed_seconds", torch::tensor(elapsed_, torch::kDouble));
-  torch::serialize::OutputArchive field_ar, optim_ar;
-  field_->save(field_ar);
-  ar.write("field", field_ar);
-  optimizer_->save(optim_ar);
-  ar.write("optimizer", optim_ar);
-  if (grid_) ar.write("occupancy", grid_->estimates());
-  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+  write_archive(path, *field_, grid(), step_, [&](torch::serialize::OutputArchive& ar) {
+    ar.write("elapsed_seconds", torch::tensor(elapsed_, torch::kDouble));
+    torch::serialize::OutputArchive optim_ar;
+    optimizer_->save(optim_ar);
+    ar.write("optimizer", optim_ar);
+  });
 }
 
 void NerfTrainer::save_weights(const std::filesystem::path& path) const {
@@ -212,15 +221,7 @@ void NerfTrainer::save_weights(const std::filesystem::path& path) const {
 
 void save_field_weights(const std::filesystem::path& path, RadianceField& field,
                         const OccupancyGrid* grid, std::int64_t steps) {
-  torch::serialize::OutputArchive ar;
-  ar.write("format", c10::IValue(std::string(kFormat)));
-  ar.write("field_description", c10::IValue(field.describe()));
-  ar.write("step", torch::tensor(steps, torch::kLong));
-  torch::serialize::OutputArchive field_ar;
-  field.save(field_ar);
-  ar.write("field", field_ar);
-  if (grid) ar.write("occupancy", grid->estimates());
-  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+  write_archive(path, field, grid, steps, nullptr);
 }
 
 void NerfTrainer::load_weights(const std::filesystem::path& path) {

@@ -9,7 +9,6 @@
 #include "vc3d/common/check.h"
 #include "vc3d/common/interrupt.h"
 #include "vc3d/rendering/image_metrics.h"
-#include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering::nerf {
 
@@ -25,15 +24,10 @@ void validate(const TrainingLoopOptions& o) {
 
 double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int64_t chunk) {
   double sum = 0;
-  trainer.field().eval();
-  for (std::size_t v = 0; v < views.cameras.size(); ++v) {
-    const RayBundle rays = get_rays_for_image(views.cameras[v]);
-    const auto r = render_rays_chunked(trainer.field(), rays.origins.to(torch::kFloat),
-                                       rays.directions.to(torch::kFloat), trainer.sampler(),
-                                       trainer.grid(), trainer.background(), chunk);
-    const auto& size = views.cameras[v].image_size;
-    sum += psnr(r.rgb.view({size.height, size.width, 3}), views.images[v]);
-  }
+  for (std::size_t v = 0; v < views.cameras.size(); ++v)
+    sum += psnr(render_image(trainer.field(), views.cameras[v], trainer.sampler(), trainer.grid(),
+                             trainer.background(), chunk).rgb,
+                views.images[v]);
   trainer.field().train();
   return sum / double(views.cameras.size());
 }

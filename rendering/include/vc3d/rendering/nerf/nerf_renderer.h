@@ -17,6 +17,7 @@
 
 #include <torch/types.h>
 
+#include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 
@@ -70,5 +71,11 @@ NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& 
                                      const torch::Tensor& directions,
                                      const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
                                      const torch::Tensor& background, std::int64_t chunk = 16384);
+
+/// Inference over the full image of `camera` (render_rays_chunked on get_rays_for_image; the
+/// field is put in eval mode): rgb (H, W, 3), opacity and depth (H, W), row 0 at the top.
+NerfRenderResult render_image(RadianceField& field, const PerspectiveCamera& camera,
+                              const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
+                              const torch::Tensor& background, std::int64_t chunk = 16384);
 
 }  // namespace vc3d::rendering::nerf

@@ -2,13 +2,9 @@
 // NeRF training: random ray batches over all training pixels, MSE on colour, Adam, a learning
 // rate schedule, occupancy-grid updates, and checkpoints that resume bit for bit (seeded: the
 // randomness of step k on process `rank` comes from a generator seeded with (seed, k, rank), so
-// a resumed run draws what an uninterrupted one would). The loop around step() (time budget,
-// checkpoints, validation) is run_training (training_loop.h).
-//
-// Data-parallel training (one NerfTrainer per process, `world_size` processes) plugs in here:
-// TrainOptions::rank / world_size split each step's batch_size rays between the processes, and
-// StepHooks receive the gradients (to average them) and the refreshed occupancy grid (to make it
-// agree) inside step(). With no hooks set and rank 0 of 1 a step is what it always was.
+// a resumed run draws what an uninterrupted one would); the loop is run_training
+// (training_loop.h). Data parallel: one NerfTrainer per process, TrainOptions::rank /
+// world_size split each step's rays, StepHooks average gradients and the occupancy grid.
 
 #include <cstdint>
 #include <filesystem>

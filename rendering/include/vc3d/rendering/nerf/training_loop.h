@@ -1,15 +1,9 @@
 #pragma once
-// The NeRF training loop around NerfTrainer::step(): runs to TrainOptions::max_steps or a time
-// budget, reports progress every few steps (loss, PSNR, samples per ray, occupancy, validation
-// PSNR), writes checkpoint.pt every few steps and checkpoint_<M>min.pt at given training
-// minutes, continues a resumed trainer where it stopped, and stops cleanly on SIGINT/SIGTERM
-// (checkpoint written, summary.interrupted set). Files other than checkpoints (logs, weights)
-// are the caller's: the hooks say when.
-//
-// Data-parallel training runs one loop per process: TrainingHooks::synchronize makes the
-// processes' states agree at the start (fresh or resumed), StepHooks (trainer.h) average the
-// gradients and the occupancy grid inside each step, and TrainingLoopOptions::write_checkpoints
-// is true on one process only. One process (rank 0 of 1, no hooks) trains as it always did.
+// The NeRF training loop around NerfTrainer::step(): to max_steps or a time budget, progress
+// reports, validation PSNR, checkpoints every N steps and at given training minutes, resume from
+// the trainer's step, a clean stop on SIGINT/SIGTERM. Other files (logs, weights) are the
+// caller's. Data-parallel training runs one loop per process: TrainingHooks::synchronize aligns
+// the start, StepHooks (trainer.h) each step, write_checkpoints is true on one process only.
 
 #include <cstdint>
 #include <filesystem>
@@ -38,34 +32,29 @@ struct TrainingLoopOptions {
 /// Throws std::invalid_argument naming the first bad field.
 void validate(const TrainingLoopOptions& options);
 
-/// What the loop reports every log_every steps (and at the last step).
+/// What the loop reports every log_every steps and at the last one (means since the last report).
 struct TrainingProgress {
-  std::int64_t step = 0;                  // steps done
-  std::int64_t max_steps = 0;             // TrainOptions::max_steps
+  std::int64_t step = 0, max_steps = 0;   // steps done, TrainOptions::max_steps
   double elapsed_s = 0;                   // training wall time so far (seconds)
-  double loss = 0;                        // mean batch MSE since the previous report
-  double lr = 0;                          // learning rate of the last step
-  double samples_per_ray = 0;             // mean samples evaluated with gradient per ray
-  double density_samples_per_ray = 0;     // mean density-only samples per ray
+  double loss = 0, lr = 0;                // mean batch MSE, learning rate of the last step
+  double samples_per_ray = 0;             // samples evaluated with gradient per ray
+  double density_samples_per_ray = 0;     // density-only samples per ray
   std::optional<double> occupancy;        // fraction of occupied cells (with a grid)
   std::optional<double> val_psnr;         // mean validation PSNR in dB (on validation steps)
 };
 
 /// How a run ended.
 struct TrainingSummary {
-  std::int64_t steps = 0;       // steps done (all of them, across resumes)
-  double elapsed_s = 0;         // training wall time (seconds)
-  double final_val_psnr = 0;    // validation PSNR after the last step (NaN: no validation views,
-                                // or interrupted)
-  bool interrupted = false;     // a signal stopped the loop; checkpoint.pt holds its state
+  std::int64_t steps = 0;      // steps done (across resumes)
+  double elapsed_s = 0;        // training wall time (seconds)
+  double final_val_psnr = 0;   // after the last step (NaN: no validation views, or interrupted)
+  bool interrupted = false;    // a signal stopped the loop; checkpoint.pt holds its state
 };
 
 /// Callbacks of run_training; each may be empty.
 struct TrainingHooks {
-  /// Every log_every steps and after the last one.
-  std::function<void(const TrainingProgress&)> on_progress;
-  /// After each checkpoint file is written (only where write_checkpoints), e.g. to write a log
-  /// next to it.
+  std::function<void(const TrainingProgress&)> on_progress;  // every log_every steps, at the end
+  /// After each checkpoint is written (where write_checkpoints), e.g. to write a log beside it.
   std::function<void(const std::filesystem::path& checkpoint)> on_checkpoint;
   /// Called once before the first step with NerfTrainer::synchronize's tensors: overwrite them
   /// in place so that every process starts from the same state (a broadcast from rank 0).
