@@ -147,10 +147,9 @@ torch::Tensor compute_weights(const torch::Tensor& deltas, const torch::Tensor& 
               "tensors, got ", dtype, " on ", deltas.device());
   const std::int64_t S = deltas.size(-1);
   const auto offsets = torch::arange(deltas.numel() / S + 1, torch::kLong) * S;
-  const auto shape = deltas.sizes().vec();
-  return WeightsFunction::apply(deltas.to(dtype).reshape({-1}), densities.to(dtype).reshape({-1}),
-                                offsets, torch::empty({0}, torch::kDouble))
-      .view(shape);
+  // The kernels index the contiguous (..., S) data as flat (M): the weights keep the shape.
+  return WeightsFunction::apply(deltas.to(dtype), densities.to(dtype), offsets,
+                                torch::empty({0}, torch::kDouble));
 }
 
 torch::Tensor compute_weights_packed(const torch::Tensor& deltas, const torch::Tensor& densities,
