@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
       json << (first ? "\n" : ",\n") << "    {\"field\": \"" << name << "\", \"samples_per_ray\": " << S
            << ", \"seconds\": " << t << ", \"reference_samples\": " << reference_samples
            << ", \"reference_seconds\": " << t_ref << ", \"speedup_vs_reference\": " << t_ref / t
-           << ", \"psnr_color_dB\": " << vr::psnr(out.color, reference.color)
+           << ", \"psnr_color_dB\": " << std::min(999.0, vr::psnr(out.color, reference.color))
            << ", \"mean_abs_depth_error\": " << (out.depth - reference.depth).abs().mean().item<double>()
            << "}";
       first = false;
