@@ -17,14 +17,22 @@
 
 #include <torch/types.h>
 
+#include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 
 namespace vc3d::rendering::nerf {
 
+/// The three samplers described at the top of this header.
+enum class SamplerType { stratified, hierarchical, occupancy };
+/// "stratified", "hierarchical", "occupancy".
+std::string to_string(SamplerType type);
+/// Throws std::invalid_argument listing the valid names.
+SamplerType parse_sampler_type(const std::string& name);
+
 /// Sampler options (the course's `sampler` config block, extended).
 struct NerfSamplerOptions {
-  std::string type = "stratified";  // "stratified", "hierarchical" or "occupancy"
+  SamplerType type = SamplerType::stratified;
   int n_pts_per_ray = 128;          // stratified (and hierarchical coarse) samples per ray, >= 1
   int n_importance = 64;            // hierarchical: inverse-CDF samples per ray, >= 1
   double min_depth = 2.0;           // near distance (scene units), >= 0
@@ -63,5 +71,11 @@ NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& 
                                      const torch::Tensor& directions,
                                      const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
                                      const torch::Tensor& background, std::int64_t chunk = 16384);
+
+/// Inference over the full image of `camera` (render_rays_chunked on get_rays_for_image; the
+/// field is put in eval mode): rgb (H, W, 3), opacity and depth (H, W), row 0 at the top.
+NerfRenderResult render_image(RadianceField& field, const PerspectiveCamera& camera,
+                              const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
+                              const torch::Tensor& background, std::int64_t chunk = 16384);
 
 }  // namespace vc3d::rendering::nerf
