@@ -37,8 +37,8 @@ struct BareTree {
 };
 using BareIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, BareTree>, BareTree, 3>;
 
-// Two concentric spheres 1% of the radius apart (a thin feature, so eps must shrink), n points in
-// all, outward normals; seeded.
+// Two concentric spheres 1% of the radius apart (a thin feature, so eps must shrink where the
+// first offset exceeds the gap), n points in all, outward normals; seeded.
 g::PointCloud two_spheres(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
@@ -60,8 +60,13 @@ nlohmann::json constraint_scaling(const std::vector<int>& sizes) {
   nlohmann::json rows = nlohmann::json::array();
   for (int n : sizes) {
     const g::PointCloud cloud = two_spheres(n, 11);
+    // The first offset reconstruct uses: min(1% of the diagonal, half the automatic support of
+    // 5 mean spacings), so a query's neighbourhood holds a bounded number of points at any N.
+    g::ReconstructOptions defaults;
+    const double spacing = g::mean_point_spacing(cloud.points);
     g::OffsetConstraintOptions o;
-    o.initial_epsilon = 0.05;  // 5% of the radius: far above the 1% gap, so most points shrink
+    o.initial_epsilon = g::initial_offset(g::bounding_box_diagonal(cloud.points),
+                                          defaults.mls.radius_spacing_factor * spacing);
     auto t0 = std::chrono::steady_clock::now();
     const g::OffsetConstraints c = g::make_offset_constraints(cloud, o);
     const double constraints_s = seconds_since(t0);
@@ -88,6 +93,7 @@ nlohmann::json constraint_scaling(const std::vector<int>& sizes) {
                     {"bare_kdtree_3n_queries_s", tree_s},
                     {"ratio_to_bare_kdtree", constraints_s / tree_s},
                     {"constraints_ns_per_n_log2_n", 1e9 * constraints_s / nlogn},
+                    {"initial_epsilon", o.initial_epsilon},
                     {"mean_epsilon", c.epsilon.mean()},
                     {"offsets_whose_nearest_point_is_not_their_own", invalid}});
     std::cerr << "vc3d-bench-surface: constraints of " << n << " points: " << constraints_s << " s ("
