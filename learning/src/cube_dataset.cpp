@@ -22,7 +22,7 @@
 #include "vc3d/common/input_error.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/rendering/image_io.h"
-#include "check.h"
+#include "vc3d/common/check.h"
 
 namespace vc3d::learning {
 namespace {
@@ -80,7 +80,7 @@ Vec3 surface_point(double h, std::mt19937_64& rng) {
 }
 
 void check(bool ok, const std::string& field, double value, const std::string& expected) {
-  detail::require(ok, "CubeDatasetOptions." + field, value, expected);
+  vc3d::common::require(ok, "CubeDatasetOptions." + field, value, expected);
 }
 
 }  // namespace

@@ -10,7 +10,7 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/utils.h>
 
-#include "check.h"
+#include "vc3d/common/check.h"
 
 namespace vc3d::learning {
 
@@ -37,7 +37,7 @@ PointDecoder parse_point_decoder(const std::string& name) {
 }
 
 ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o) {
-  using detail::require;
+  using vc3d::common::require;
   require(o.image_size >= 16 && o.image_size % 16 == 0 && o.image_size <= 1024, "model.image_size", o.image_size,
           "a multiple of 16 in 16..1024");
   require(o.channels >= 1 && o.channels <= 512, "model.channels", o.channels, "1..512");

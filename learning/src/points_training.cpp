@@ -19,7 +19,7 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
-#include "check.h"
+#include "vc3d/common/check.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
@@ -40,7 +40,7 @@ torch::Tensor loss_of(PointsLoss loss, const torch::Tensor& pred, const torch::T
 }
 
 void validate(const TrainOptions& o) {
-  using detail::require;
+  using vc3d::common::require;
   require(o.loss == PointsLoss::chamfer || o.loss == PointsLoss::hausdorff, "train.loss", static_cast<int>(o.loss),
           "PointsLoss::chamfer or PointsLoss::hausdorff");
   require(o.epochs >= 1 && o.epochs <= 100000, "train.epochs", o.epochs, "1..100000");
@@ -53,7 +53,7 @@ void validate(const TrainOptions& o) {
 }
 
 void validate(const ParallelHooks& h, const TrainOptions& o) {
-  using detail::require;
+  using vc3d::common::require;
   require(h.world_size >= 1, "parallel.world_size", h.world_size, ">= 1");
   require(h.rank >= 0 && h.rank < h.world_size, "parallel.rank", h.rank, "0..world_size - 1");
   require(h.world_size == 1 || o.batch_size >= 2 * h.world_size, "train.batch_size", o.batch_size,
@@ -250,7 +250,7 @@ PointsLoss parse_points_loss(const std::string& name) {
 
 torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64_t seed, std::int64_t step, int rank,
                              int world_size) {
-  using detail::require;
+  using vc3d::common::require;
   require(world_size >= 1 && rank >= 0 && rank < world_size, "parallel.rank", rank,
           "0..world_size - 1 with world_size >= 1");
   const std::int64_t share = batch_size / world_size + (rank < batch_size % world_size ? 1 : 0);
@@ -265,7 +265,7 @@ torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64
 EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& clean,
                                  PointsLoss loss, double fscore_threshold) {
   torch::NoGradGuard no_grad;
-  detail::require(fscore_threshold > 0 && std::isfinite(fscore_threshold), "fscore_threshold", fscore_threshold,
+  vc3d::common::require(fscore_threshold > 0 && std::isfinite(fscore_threshold), "fscore_threshold", fscore_threshold,
                   "> 0");
   EvalMetrics m;
   m.chamfer = chamfer_distance(pred, clean).to(torch::kDouble).mean().item<double>();
@@ -420,9 +420,9 @@ MeanShape mean_shape_baseline(const torch::Tensor& train_points, int num_points,
 }
 
 void validate(const PointsRunOptions& o) {
-  detail::require(o.variant == CubeVariant::clean || o.variant == CubeVariant::noisy, "variant",
+  vc3d::common::require(o.variant == CubeVariant::clean || o.variant == CubeVariant::noisy, "variant",
                   static_cast<int>(o.variant), "CubeVariant::clean or CubeVariant::noisy");
-  detail::require(o.checkpoint_every >= 1, "checkpoint_every", o.checkpoint_every, ">= 1");
+  vc3d::common::require(o.checkpoint_every >= 1, "checkpoint_every", o.checkpoint_every, ">= 1");
   validate(o.train);
   ImageToPoints model(o.model);  // validates the architecture
   split_cubes(list_cubes(o.data_dir, CubeVariant::clean), o.split);
@@ -468,7 +468,7 @@ PointsExperiment run_points_experiment(
     const std::function<void(const std::string& run, const EpochRecord&)>& on_epoch,
     const std::function<void(const PointsExperimentRun&)>& on_run) {
   const auto start = Clock::now();
-  detail::require(baseline_steps >= 0, "baseline.steps", baseline_steps, ">= 0");
+  vc3d::common::require(baseline_steps >= 0, "baseline.steps", baseline_steps, ">= 0");
   PointsExperiment experiment;
   for (const CubeVariant variant : {CubeVariant::clean, CubeVariant::noisy})
     for (const PointsLoss loss : {PointsLoss::chamfer, PointsLoss::hausdorff}) {
