@@ -3,20 +3,21 @@ if(NOT TARGET vc3d_report_builder)
 endif()
 set(fixture_dir ${CMAKE_CURRENT_BINARY_DIR}/fixture)
 vc3d_add_test_suite(vc3d_report_tests
-  SOURCES main.cpp report_builder_test.cpp
+  SOURCES main.cpp report_builder_test.cpp cluster_vertices_test.cpp
   LIBS vc3d_report_builder vc3d::geometry vc3d::rendering torch)
 target_compile_definitions(vc3d_report_tests PRIVATE
   VC3D_REPORT_WEB_DIR="${PROJECT_BINARY_DIR}/report-web"
   VC3D_REPORT_FIXTURE_DIR="${fixture_dir}")
 set_tests_properties(vc3d_report_tests PROPERTIES FIXTURES_SETUP report_fixture)
 
-# The real-browser test: headless Chromium through playwright-core on the fixture report.
+# The real-browser test: headless Chromium through playwright-core on the fixture report; its
+# screenshots, one per section, are the test's artefacts in <build>/tests/report/screenshots.
 find_program(VC3D_NODE node)
 if(VC3D_NODE AND EXISTS /usr/bin/chromium)
   add_test(NAME report.browser
     COMMAND ${VC3D_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.cjs
             ${PROJECT_BINARY_DIR}/report-web/node_modules/playwright-core
-            ${fixture_dir}/report/index.html ${fixture_dir}/screenshot.png)
+            ${fixture_dir}/report/index.html ${CMAKE_CURRENT_BINARY_DIR}/screenshots/fixture)
   set_tests_properties(report.browser PROPERTIES FIXTURES_REQUIRED report_fixture TIMEOUT 120)
 else()
   message(WARNING "node or /usr/bin/chromium missing: the report's browser test is not registered "
@@ -34,6 +35,6 @@ if(VC3D_NODE AND EXISTS /usr/bin/chromium)
   add_test(NAME demo.browser
     COMMAND ${VC3D_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.cjs
             ${PROJECT_BINARY_DIR}/report-web/node_modules/playwright-core
-            ${PROJECT_BINARY_DIR}/demo-quick/report/index.html ${PROJECT_BINARY_DIR}/demo-quick/screenshot.png)
+            ${PROJECT_BINARY_DIR}/demo-quick/report/index.html ${CMAKE_CURRENT_BINARY_DIR}/screenshots/demo)
   set_tests_properties(demo.browser PROPERTIES FIXTURES_REQUIRED demo_report TIMEOUT 180)
 endif()

@@ -31,7 +31,7 @@ add_custom_command(
   DEPENDS ${web_out}/node_modules/.package-lock.json ${web_src}/report.js ${web_src}/report.css)
 add_custom_target(vc3d_report_web ALL DEPENDS ${web_files})
 
-add_library(vc3d_report_builder STATIC report_builder.cpp theory.cpp)
+add_library(vc3d_report_builder STATIC report_builder.cpp report_page.cpp problems.cpp cluster_vertices.cpp theory.cpp)
 target_include_directories(vc3d_report_builder PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vc3d_report_builder
   PUBLIC vc3d::common
@@ -41,5 +41,6 @@ vc3d_set_warnings(vc3d_report_builder)
 add_dependencies(vc3d_report_builder vc3d_report_web)
 
 vc3d_add_tool(vc3d-report SOURCES vc3d_report.cpp LIBS vc3d_report_builder)
-target_compile_definitions(vc3d-report PRIVATE VC3D_REPORT_WEB_DIR="${web_out}")
+target_compile_definitions(vc3d-report PRIVATE VC3D_REPORT_WEB_DIR="${web_out}"
+  VC3D_REFERENCE_IMAGES_DIR="${VC3D_SHARED_DATA_DIR}/reference/3dvc_hw2/ta_images")
 install(FILES ${web_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/vc3d/web)

@@ -11,9 +11,9 @@ namespace {
 constexpr const char* kDefaultConfig = R"(
 title: vc3d report
 max_points: 20000
-max_faces: 80000
-max_views: 12
-max_images_per_run: 24
+max_faces: 20000
+max_total_faces: 160000
+reference_dir: ""
 )";
 
 std::vector<std::filesystem::path> split_runs(const std::string& list) {
@@ -59,14 +59,21 @@ int main(int argc, char** argv) {
     options.title = config.get<std::string>("title", options.title);
     options.max_points = config.get<int>("max_points", options.max_points);
     options.max_faces = config.get<int>("max_faces", options.max_faces);
-    options.max_views = config.get<int>("max_views", options.max_views);
-    options.max_images_per_run = config.get<int>("max_images_per_run", options.max_images_per_run);
+    options.max_total_faces = config.get<int>("max_total_faces", options.max_total_faces);
+    // The course's ta_images: the configured folder, else the shared data's copy when present.
+    const std::string reference = config.get<std::string>("reference_dir", "");
+    options.reference_dir = reference.empty() ? std::filesystem::path(VC3D_REFERENCE_IMAGES_DIR)
+                                                : std::filesystem::path(reference);
+    if (!reference.empty() && !std::filesystem::is_directory(options.reference_dir)) {
+      throw vc3d::tools::UsageError("reference_dir '" + reference + "' is not a folder (expected the course's ta_images)");
+    }
+    if (!std::filesystem::is_directory(options.reference_dir)) options.reference_dir.clear();
     config.check_all_used();
     vc3d::tools::configure_threads(opts.threads);
     const auto summary = vc3d::report::build_report(options);
     vc3d::tools::write_resolved_config(opts, config);
     std::cerr << "vc3d-report: " << summary.runs << " runs, " << summary.images << " pictures, "
-              << summary.views << " 3D views, " << summary.charts << " charts, " << summary.tables
+              << summary.views << " 3D views, " << summary.charts.size() << " charts, " << summary.tables.size()
               << " tables\n";
     for (const auto& missing : summary.missing) std::cerr << "vc3d-report: missing " << missing << "\n";
     std::cout << std::filesystem::absolute(summary.html).string() << "\n";
