@@ -361,7 +361,7 @@ BOOST_AUTO_TEST_CASE(page_is_self_contained_and_ordered_like_the_course) {
   const auto hd = html.find("HD reaches one point per step.");
   BOOST_TEST((hd > html.find("id=\"p2-2d\"") && hd < html.find("id=\"p3-1\"")));
   // Raw metadata collapsed, not in the flow; the machine facts label every table.
-  BOOST_TEST(html.find("<details><summary>Raw data of cubes</summary>") != std::string::npos);
+  BOOST_TEST(html.find("<details><summary>Raw data of points/cubes</summary>") != std::string::npos);
   BOOST_TEST(html.find("2 cores, 2 threads (test CPU) (quick form)") != std::string::npos);
   BOOST_TEST(html.find("PSNR against it") != std::string::npos);  // the course's picture beside ours
 

@@ -236,7 +236,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
     Figure gif = picture(page, *r, "render_nerf.gif", " (" + config_name(*r) + ")", &compare_rows);
     if (!gif.path.empty()) figures.push_back(gif);
     page.figures(figures, run_id(*r));
-    page.markdown("From " + run_label(*r) + ".");
+    page.label(run_label(*r));
   }
 
   // Recipes: training (train_log.json) and evaluation (metrics.json) per config.
@@ -278,7 +278,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
     rec.views = num(number_at(m, "n_views"));
     rec.psnr = num(number_at(m, "psnr_mean"), 2);
     rec.ssim = num(number_at(m, "ssim_mean"), 3);
-    rec.rays = num(number_at(m, "render_rays_per_second"), 0);
+    rec.rays = num(std::round(number_at(m, "render_rays_per_second").value_or(NAN)));
     labels.push_back(run_label(*r, m));
   }
   page.heading(3, "p1-nerf-recipes", "NeRF recipes: quality against training time");
@@ -293,7 +293,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
     t.columns = {"recipe", "field", "steps", "training time (s)", "validation PSNR (dB)", "test views",
                  "test PSNR (dB)", "test SSIM", "render rays/s"};
     for (const auto& [name, r] : recipes) {
-      t.rows.push_back({name, r.field, r.steps, r.train_time, r.val_psnr, r.views, r.psnr, r.ssim, r.rays});
+      t.rows.push_back({name, r.field.substr(0, r.field.find('(')), r.steps, r.train_time, r.val_psnr, r.views, r.psnr, r.ssim, r.rays});
       t.row_keys.push_back(name);
     }
     for (std::size_t i = 0; i < labels.size(); ++i) t.label += (i ? "; " : "") + labels[i];
@@ -308,7 +308,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
   c.title = "NeRF: test PSNR against training time, per recipe";
   c.capability = "nerf";
   c.x = {"training time", "s"};
-  c.y = {"PSNR on held-out test views", "dB"};
+  c.y = {"PSNR on held-out views", "dB"};
   std::vector<double> xs;
   for (const auto& [name, r] : recipes) {
     if (r.t.empty()) continue;
@@ -400,7 +400,7 @@ void render_speed(Page& page, const Run* bench) {
              " samples)";
   c1.capability = "rendering";
   c1.x = {"samples per ray", "1", spans_decades(xs)};
-  c1.y = {"PSNR of the colour against the reference render", "dB"};
+  c1.y = {"colour PSNR against the reference", "dB"};
   for (auto& [k, s] : psnr) c1.series.push_back(s);
   c1.label = label;
   c1.source = "vc3d-bench-render speed_vs_error";
@@ -501,9 +501,9 @@ void points_speed(Page& page, const Run* bench) {
                         {"Open3D Chamfer, forward only", "open3d_forward_only/seconds"},
                         {"bare kd-tree query (nanoflann), forward only", "bare_kd_tree_query/seconds"}};
   ChartSpec c;
-  c.title = "Point-set distances: time against points (B clouds of N points each side)";
+  c.title = "Point-set distances: time against points";
   c.capability = "points";
-  c.x = {"points per side, B x N", "points", true};
+  c.x = {"points per side (B clouds x N)", "points", true};
   c.y = {"time", "s", true};
   TableSpec t;
   t.title = "Point-set distances: time and relative error against a double-precision reference";
@@ -638,7 +638,7 @@ void problem1(Page& page, const Runs& runs) {
   page.markdown(transmittance_answer());
   page.heading(3, "p1-4", "1.4 Rendering: colour and depth");
   page.figures(f14, box ? run_id(*box) : "");
-  if (box) page.markdown("From " + run_label(*box) + ".");
+  if (box) page.label(run_label(*box));
 
   // The NeRF part, written into the buffer above.
   page.html << nerf.html.str();
@@ -769,15 +769,15 @@ void problem2(Page& page, const Runs& runs) {
       bool evaluated_only;
     };
     const Curve curves[] = {
-        {"Training loss of the Chamfer-trained models: clean against noisy targets", "train_loss",
-         "training loss (squared Chamfer)", "scene units^2", "chamfer", false},
-        {"Training loss of the Hausdorff-trained models: clean against noisy targets", "train_loss",
-         "training loss (Hausdorff)", "scene units", "hausdorff", false},
-        {"Evaluation Chamfer (clean ground truth): Chamfer against Hausdorff training", "eval/chamfer",
-         "evaluation squared Chamfer", "scene units^2", "", true},
-        {"Evaluation Hausdorff (clean ground truth): Chamfer against Hausdorff training", "eval/hausdorff",
-         "evaluation Hausdorff", "scene units", "", true},
-        {"Fraction of the predicted points that receive a gradient", "grad_fraction", "fraction of points", "1", "",
+        {"Training loss, Chamfer models: clean vs noisy", "train_loss",
+         "squared Chamfer", "scene units^2", "chamfer", false},
+        {"Training loss, Hausdorff models: clean vs noisy", "train_loss",
+         "Hausdorff", "scene units", "hausdorff", false},
+        {"Evaluation Chamfer: CD vs HD training", "eval/chamfer",
+         "squared Chamfer to clean truth", "scene units^2", "", true},
+        {"Evaluation Hausdorff: CD vs HD training", "eval/hausdorff",
+         "Hausdorff to clean truth", "scene units", "", true},
+        {"Points that receive a gradient", "grad_fraction", "fraction of points", "1", "",
          false}};
     for (const auto& cv : curves) {
       ChartSpec c;
@@ -999,10 +999,10 @@ void problem3(Page& page, const Runs& runs) {
   page.heading(3, "p3-speed", "Speed against error: surface reconstruction");
   {
     ChartSpec c;
-    c.title = "Surface reconstruction: end-to-end time against Chamfer distance to the scan";
+    c.title = "Surface reconstruction: time against Chamfer to the scan";
     c.capability = "surface";
     c.x = {"end-to-end time", "s"};
-    c.y = {"Chamfer distance to bun_zipper.ply", "scene units"};
+    c.y = {"Chamfer to bun_zipper.ply", "scene units"};
     c.lines = false;
     const char* groups[] = {"MLS degree 0", "MLS degree 1", "MLS degree 2", "reference methods"};
     std::vector<double> xs, ys;

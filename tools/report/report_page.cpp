@@ -44,9 +44,60 @@ std::string base64(const void* data, std::size_t size) {
 
 std::string axis_title(const Axis& a) { return a.unit == "1" || a.unit.empty() ? a.label : a.label + " (" + a.unit + ")"; }
 
+// A label for the page: each `command` shortened to its tool and subcommand (the full label is
+// the element's tooltip and sits in the Markdown twin and the raw data).
+std::string short_label(const std::string& label) {
+  std::string out;
+  std::size_t p = 0;
+  while (true) {
+    const std::size_t a = label.find('`', p);
+    if (a == std::string::npos) break;
+    const std::size_t b = label.find('`', a + 1);
+    if (b == std::string::npos) break;
+    out += label.substr(p, a - p);
+    std::stringstream words(label.substr(a + 1, b - a - 1));
+    std::string w, shown;
+    int kept = 0;
+    bool more = false;
+    while (words >> w) {
+      if (kept < 2 && w.rfind("-", 0) != 0) {
+        shown += (kept ? " " : "") + w;
+        ++kept;
+      } else {
+        more = true;
+      }
+      if (kept == 2 || w.rfind("-", 0) == 0) {
+        while (words >> w) more = true;
+      }
+    }
+    out += "`" + shown + (more ? " ...`" : "`");
+    p = b + 1;
+  }
+  return out + label.substr(p);
+}
+
+std::string label_html(const std::string& label) {
+  std::string inner = markdown_to_html("From " + short_label(label));
+  // Drop the paragraph wrapper: the label is one line.
+  if (inner.rfind("<p>", 0) == 0) inner = inner.substr(3, inner.rfind("</p>") - 3);
+  return "<div class=\"label\" title=\"" + escape_html("From " + label) + "\">" + inner + "</div>";
+}
+
 std::string md_cell(std::string s) {
   for (std::size_t p = 0; (p = s.find('|', p)) != std::string::npos; p += 2) s.replace(p, 1, "\\|");
   return s;
+}
+
+// Width and height from a PNG's IHDR or a GIF's logical screen descriptor; (0, 0) otherwise.
+std::pair<int, int> picture_size(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char b[24] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  if (in.gcount() >= 24 && b[0] == 0x89 && b[1] == 'P') {
+    return {b[16] << 24 | b[17] << 16 | b[18] << 8 | b[19], b[20] << 24 | b[21] << 16 | b[22] << 8 | b[23]};
+  }
+  if (in.gcount() >= 10 && b[0] == 'G' && b[1] == 'I' && b[2] == 'F') return {b[6] | b[7] << 8, b[8] | b[9] << 8};
+  return {0, 0};
 }
 
 }  // namespace
@@ -225,7 +276,7 @@ std::string machine_facts(const Run& run, const json& threads_source) {
     }
   }
   if (!threads && machine.is_object()) threads = number_at(machine, "threads");
-  if (threads) out += (out.empty() ? "" : ", ") + format_number(*threads) + " threads";
+  if (threads) out += (out.empty() ? "" : ", ") + format_number(*threads) + (*threads == 1 ? " thread" : " threads");
   if (machine.is_object() && machine.contains("cpu") && machine["cpu"].is_string()) {
     out += " (" + machine["cpu"].get<std::string>() + ")";
   }
@@ -282,7 +333,7 @@ void run_details(Page& page, const Run& run) {
     if (file.parent_path() != run.dir && file.filename() != "meta.json") continue;
     body << "\n--- " << fs::relative(file, run.dir).generic_string() << "\n" << read_file(file) << "\n";
   }
-  page.details("Raw data of " + run.dir.filename().string(), body.str());
+  page.details("Raw data of " + run.dir.parent_path().filename().string() + "/" + run.dir.filename().string(), body.str());
 }
 
 // ---------------------------------------------------------------- Page
@@ -318,7 +369,10 @@ void Page::figures(const std::vector<Figure>& list, const std::string& run_id) {
     fs::create_directories(options.output_dir / "assets" / prefix, ec);
     fs::copy_file(image, options.output_dir / asset, fs::copy_options::overwrite_existing, ec);
     const auto size = fs::file_size(image, ec);
-    html << "<figure" << (reference ? " class=\"reference\"" : "") << ">";
+    // Pictures far from square (grids of views, side-by-side tiles) are shown wider.
+    const auto [w, h] = picture_size(image);
+    const bool wide = w > 0 && h > 0 && (w > 1.6 * h || h > 1.6 * w);
+    html << "<figure class=\"" << (reference ? "reference" : "") << (wide ? " wide" : "") << "\">";
     if (!ec && size <= options.max_image_bytes) {
       const std::string ext = lower(image.extension().string());
       const std::string mime = ext == ".gif" ? "image/gif" : ext == ".png" ? "image/png" : "image/jpeg";
@@ -374,7 +428,7 @@ void Page::table(const TableSpec& spec) {
   html << "</table>\n";
   md << "\n";
   if (!spec.label.empty()) {
-    html << "<div class=\"label\">" << markdown_to_html("From " + spec.label) << "</div>\n";
+    html << label_html(spec.label) << "\n";
     md << "_From " << spec.label << "_\n\n";
   }
   summary.tables.emplace_back(section, spec);
@@ -413,9 +467,9 @@ void Page::chart(ChartSpec spec) {
   const std::string id = new_id("chart");
   data_block(id, {{"title", spec.title}, {"x_label", axis_title(spec.x)}, {"y_label", axis_title(spec.y)},
                   {"x_log", spec.x.log}, {"y_log", spec.y.log}, {"lines", spec.lines}, {"datasets", datasets}});
-  html << "<figure class=\"chart\"><canvas class=\"vc3d-chart\" width=\"560\" height=\"340\" data-src=\"" << id << "\""
+  html << "<figure class=\"chart\"><canvas class=\"vc3d-chart\" width=\"430\" height=\"290\" data-src=\"" << id << "\""
        << (spec.capability.empty() ? "" : " data-capability=\"" + spec.capability + "\"") << "></canvas>";
-  if (!spec.label.empty()) html << "<figcaption>" << markdown_to_html("From " + spec.label) << "</figcaption>";
+  if (!spec.label.empty()) html << "<figcaption>" << label_html(spec.label) << "</figcaption>";
   html << "</figure>\n";
   md << "- Chart (in index.html): " << spec.title << "; x: " << axis_title(spec.x) << (spec.x.log ? ", log" : "")
      << ", y: " << axis_title(spec.y) << (spec.y.log ? ", log" : "") << "; series:";
@@ -463,6 +517,11 @@ void Page::views(const std::vector<ViewSpec>& list) {
   }
   html << "</div>\n";
   md << "\n";
+}
+
+void Page::label(const std::string& text) {
+  html << label_html(text) << "\n";
+  md << "_From " << text << "_\n\n";
 }
 
 void Page::details(const std::string& summary_text, const std::string& body) {

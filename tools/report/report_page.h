@@ -70,6 +70,9 @@ struct Page {
   void chart(ChartSpec spec);
   /// Views laid out side by side.
   void views(const std::vector<ViewSpec>& list);
+  /// "From <label>": the command (shortened; in full as its tooltip and in the Markdown) and the
+  /// machine facts behind the pictures above it.
+  void label(const std::string& text);
   /// Collapsed raw text (configs, metadata).
   void details(const std::string& summary_text, const std::string& body);
   void begin_block(const std::string& css_class) { html << "<div class=\"" << css_class << "\">\n"; }
