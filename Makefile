@@ -1,10 +1,10 @@
 # vc3d: `make demo` and `make test` each install what is missing, build build/ in Release, then run.
-# `make demo` builds the libraries and tools; `make test` builds everything (tests, benchmarks).
+# `make demo` builds the libraries, tools and benchmarks; `make test` builds everything (tests too).
 BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: deps test-deps configure build tools demo demo-quick test clean fuzz test-sanitize
+.PHONY: deps test-deps configure build tools demo-programs demo demo-quick test clean fuzz test-sanitize
 
 deps:
 	@bash scripts/install-deps.sh
@@ -25,10 +25,15 @@ build: deps configure
 tools: deps configure
 	cmake --build $(BUILD) -j $(JOBS) --target vc3d-tools
 
-demo: tools
+# The demo runs the tools and the quick form of each benchmark (its report charts them).
+DEMO_TARGETS = vc3d-tools vc3d-bench-render vc3d-bench-nerf vc3d-bench-points vc3d-bench-surface
+demo-programs: deps configure
+	cmake --build $(BUILD) -j $(JOBS) --target $(DEMO_TARGETS)
+
+demo: demo-programs
 	@bash scripts/demo.sh $(BUILD) outputs
 
-demo-quick: tools
+demo-quick: demo-programs
 	@VC3D_DEMO_QUICK=1 bash scripts/demo.sh $(BUILD) outputs-quick
 
 test: test-deps build

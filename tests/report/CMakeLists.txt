@@ -38,3 +38,12 @@ if(VC3D_NODE AND EXISTS /usr/bin/chromium)
             ${PROJECT_BINARY_DIR}/demo-quick/report/index.html ${CMAKE_CURRENT_BINARY_DIR}/screenshots/demo)
   set_tests_properties(demo.browser PROPERTIES FIXTURES_REQUIRED demo_report TIMEOUT 180)
 endif()
+
+# The demo's lego orbit against the course's render_nerf.gif (its Problem 1 table row, mean PSNR
+# over the paired frames): the course's orbit (radius 4) scores about 20 dB, radius 3 about 14 dB.
+if(EXISTS ${VC3D_SHARED_DATA_DIR}/reference/3dvc_hw2/ta_images/render_nerf.gif)
+  add_test(NAME demo.nerf_gif_matches_course
+    COMMAND ${CMAKE_COMMAND} -DREPORT=${PROJECT_BINARY_DIR}/demo-quick/report/report.md -DPICTURE=render_nerf.gif
+            -DMIN_PSNR=18 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_psnr.cmake)
+  set_tests_properties(demo.nerf_gif_matches_course PROPERTIES FIXTURES_REQUIRED demo_report)
+endif()
