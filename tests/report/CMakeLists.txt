@@ -27,7 +27,7 @@ endif()
 # The README's first command in its quick form: every demo step on its embedded default with a
 # small budget, then the report, then the browser test on that report.
 add_test(NAME demo.quick
-  COMMAND ${CMAKE_COMMAND} -E env VC3D_DEMO_QUICK=1
+  COMMAND ${CMAKE_COMMAND} -E env VC3D_DEMO_QUICK=1 VC3D_SHARED_DATA=${VC3D_SHARED_DATA_DIR}
           bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/demo-quick
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(demo.quick PROPERTIES FIXTURES_SETUP demo_report TIMEOUT 1200 RUN_SERIAL TRUE)

@@ -130,6 +130,14 @@ std::string joined_labels(const std::set<const Run*>& runs) {
   return out;
 }
 
+// A tool's Markdown file placed under a question: its headings become h4 and below.
+std::string demoted(const std::string& text) {
+  std::istringstream in(text);
+  std::string line, out;
+  while (std::getline(in, line)) out += (line.rfind('#', 0) == 0 ? "###" : "") + line + "\n";
+  return out;
+}
+
 void all_details(Page& page, const Runs& runs) {
   if (runs.empty()) return;
   page.html << "<div class=\"raw\">\n";
@@ -828,7 +836,7 @@ void problem2(Page& page, const Runs& runs) {
   page.heading(3, "p2-2d", "2.2(d) Why is the Hausdorff loss less used in practice?");
   page.markdown(hausdorff_loss_reasoning());
   if (experiment) {
-    if (auto a = run_file(*experiment, "analysis.md"); !a.empty()) page.markdown(read_file(a));
+    if (auto a = run_file(*experiment, "analysis.md"); !a.empty()) page.markdown(demoted(read_file(a)));
   }
   all_details(page, runs);
 }
@@ -892,8 +900,9 @@ void problem3(Page& page, const Runs& runs) {
                  "--output-dir outputs/surface-experiment");
   }
 
-  page.heading(3, "p3-1", "3.1 MLS constraints: the 3N points coloured by their value");
+  page.heading(3, "p3-1", "3.1 MLS constraints: the points and their offsets, coloured by value");
   if (any_mls) {
+    page.begin_block("gallery");
     std::vector<Figure> figures;
     if (auto p = any_mls->dir / "constraints.png"; fs::exists(p)) {
       figures.push_back({p, "constraints of " + any_mls->setting + ": blue f = -eps, grey f = 0, red f = +eps", {}, {}});
@@ -909,6 +918,7 @@ void problem3(Page& page, const Runs& runs) {
         page.views({v});
       }
     }
+    page.end_block();
     if (auto eps = number_at(any_mls->metrics, "epsilon/initial")) {
       page.markdown("epsilon: initial " + num(*eps) + ", smallest after the closest-point check " +
                     num(number_at(any_mls->metrics, "epsilon/min")) + ", mean " +
@@ -940,7 +950,9 @@ void problem3(Page& page, const Runs& runs) {
     }
     if (!t.rows.empty()) {
       std::set<const Run*> srcs;
-      for (const auto& r : rows) srcs.insert(r.run);
+      for (const auto& r : rows) {
+        if (r.method == "mls") srcs.insert(r.run);
+      }
       t.label = joined_labels(srcs);
       page.table(t);
     }
@@ -988,7 +1000,7 @@ void problem3(Page& page, const Runs& runs) {
   }
   page.markdown(mls_degree_reasoning());
   if (experiment) {
-    if (auto a = run_file(*experiment, "answers.md"); !a.empty()) page.markdown(read_file(a));
+    if (auto a = run_file(*experiment, "answers.md"); !a.empty()) page.markdown(demoted(read_file(a)));
     if (auto p = run_file(*experiment, "side_by_side.png"); !p.empty()) {
       page.figures({{p, "degrees 0, 1, 2 and CGAL's Poisson (top), the constraints from four sides (bottom)", {}, {}}},
                    run_id(*experiment));
@@ -1004,7 +1016,7 @@ void problem3(Page& page, const Runs& runs) {
     c.x = {"end-to-end time", "s"};
     c.y = {"Chamfer to bun_zipper.ply", "scene units"};
     c.lines = false;
-    const char* groups[] = {"MLS degree 0", "MLS degree 1", "MLS degree 2", "reference methods"};
+    const char* groups[] = {"MLS f0", "MLS f1", "MLS f2", "references"};
     std::vector<double> xs, ys;
     auto add_points = [&](const std::vector<std::tuple<int, double, double, std::string>>& pts, const std::string& suffix) {
       for (int g = 0; g < 4; ++g) {
@@ -1037,7 +1049,7 @@ void problem3(Page& page, const Runs& runs) {
           auto t = number_at(j, "time_s"), ch = number_at(j, "chamfer");
           if (t && ch) pts.emplace_back(group_of(j.value("method", "?"), j), *t, *ch, j.value("name", "?"));
         }
-        add_points(pts, " (benchmark)");
+        add_points(pts, " (bench)");
         c.label += (c.label.empty() ? "" : "; ") + run_label(*bench, b);
       }
     }

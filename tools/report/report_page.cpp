@@ -467,7 +467,10 @@ void Page::chart(ChartSpec spec) {
   const std::string id = new_id("chart");
   data_block(id, {{"title", spec.title}, {"x_label", axis_title(spec.x)}, {"y_label", axis_title(spec.y)},
                   {"x_log", spec.x.log}, {"y_log", spec.y.log}, {"lines", spec.lines}, {"datasets", datasets}});
-  html << "<figure class=\"chart\"><canvas class=\"vc3d-chart\" width=\"430\" height=\"290\" data-src=\"" << id << "\""
+  // Speed-against-error charts carry more series (methods, peers) than training curves.
+  const bool large = !spec.capability.empty();
+  html << "<figure class=\"chart" << (large ? " large" : "") << "\"><canvas class=\"vc3d-chart\" width=\""
+       << (large ? 640 : 430) << "\" height=\"" << (large ? 340 : 290) << "\" data-src=\"" << id << "\""
        << (spec.capability.empty() ? "" : " data-capability=\"" + spec.capability + "\"") << "></canvas>";
   if (!spec.label.empty()) html << "<figcaption>" << label_html(spec.label) << "</figcaption>";
   html << "</figure>\n";

@@ -119,7 +119,8 @@
         animation: false, responsive: false, parsing: false,
         plugins: {
           title: { display: true, text: spec.title },
-          legend: { position: 'bottom' },
+          legend: { position: datasets.length > 3 ? 'right' : 'bottom',
+                  labels: { boxWidth: 12, font: { size: 11 } } },
           tooltip: { callbacks: { label: (c) => (c.raw.label ? c.raw.label + ': ' : c.dataset.label + ': ') +
             '(' + c.raw.x.toPrecision(4) + ', ' + c.raw.y.toPrecision(4) + ')' } },
         },
