@@ -1,5 +1,6 @@
 # Checks the PSNR the report's Problem 1 table gives a picture against the course's reference:
 # cmake -DREPORT=report.md -DPICTURE=render_nerf.gif -DMIN_PSNR=18 -P check_psnr.cmake
+cmake_policy(SET CMP0007 NEW)  # keep the empty cell before the first "|"
 file(STRINGS ${REPORT} rows REGEX "^\\| ${PICTURE} \\|")
 if(NOT rows)
   message(FATAL_ERROR "${REPORT} has no row for ${PICTURE} in its comparison with the course's pictures")
