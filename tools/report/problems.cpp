@@ -475,10 +475,10 @@ std::vector<ViewSpec> prediction_views(const Model& m, int count, const Page& pa
     auto pred_layer = ply_layer(p, page.options.max_points, page.options.max_faces, nullptr);
     auto gt_layer = ply_layer(gt, page.options.max_points, page.options.max_faces, nullptr);
     if (!pred_layer || !gt_layer) continue;
-    gt_layer->colour = "#f08c28";
+    gt_layer->colour = "#4aa8f0";  // the colours of predictions.png
     gt_layer->colours.clear();
     gt_layer->name = "ground truth";
-    pred_layer->colour = "#2a6fdb";
+    pred_layer->colour = "#f0921e";
     pred_layer->colours.clear();
     pred_layer->name = "prediction";
     const auto u = stem.find('_');
@@ -817,7 +817,7 @@ void problem2(Page& page, const Runs& runs) {
     std::vector<Figure> figures;
     for (const auto& m : models) {
       if (auto p = m.dir / "predictions.png"; fs::exists(p)) {
-        figures.push_back({p, m.name + ": input image, ground truth (orange), prediction (blue) of held-out views", {}, {}});
+        figures.push_back({p, m.name + ": input image, ground truth (blue), prediction (orange) of held-out views", {}, {}});
       }
     }
     page.figures(figures, "p2-predictions");
@@ -827,7 +827,7 @@ void problem2(Page& page, const Runs& runs) {
       views.insert(views.end(), v.begin(), v.end());
     }
     if (!views.empty()) {
-      page.markdown("Predicted (blue) against ground-truth (orange) clouds of held-out cubes; views of the same "
+      page.markdown("Predicted (orange) against ground-truth (blue) clouds of held-out cubes; views of the same "
                     "cube turn together.");
     }
     page.views(views);
