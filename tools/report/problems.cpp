@@ -503,13 +503,14 @@ void points_speed(Page& page, const Run* bench) {
     const char* name;
     const char* path;
   };
-  const Peer peers[] = {{"vc3d Chamfer, forward + backward", "chamfer/vc3d_auto/seconds"},
-                        {"vc3d Hausdorff, forward + backward", "hausdorff/vc3d_auto/seconds"},
-                        {"torch::cdist Chamfer, forward + backward", "chamfer/torch_cdist/seconds"},
-                        {"Open3D Chamfer, forward only", "open3d_forward_only/seconds"},
-                        {"bare kd-tree query (nanoflann), forward only", "bare_kd_tree_query/seconds"}};
+  // fwd+bwd: forward and backward; fwd: forward only (what the peer offers).
+  const Peer peers[] = {{"vc3d CD fwd+bwd", "chamfer/vc3d_auto/seconds"},
+                        {"vc3d HD fwd+bwd", "hausdorff/vc3d_auto/seconds"},
+                        {"cdist CD fwd+bwd", "chamfer/torch_cdist/seconds"},
+                        {"Open3D CD fwd", "open3d_forward_only/seconds"},
+                        {"kd-tree query fwd", "bare_kd_tree_query/seconds"}};
   ChartSpec c;
-  c.title = "Point-set distances: time against points";
+  c.title = "Point-set distances: time against points (fwd+bwd: with gradient)";
   c.capability = "points";
   c.x = {"points per side (B clouds x N)", "points", true};
   c.y = {"time", "s", true};
