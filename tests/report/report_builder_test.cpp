@@ -168,6 +168,7 @@ Fixture make_fixture(const fs::path& root) {
       {"name": "mls-d1-res64", "method": "mls", "degree": 1, "time_s": 0.5, "chamfer": 0.003},
       {"name": "mls-d1-res256", "method": "mls", "degree": 1, "time_s": 8.0, "chamfer": 0.0004},
       {"name": "pcl-greedy", "method": "pcl-greedy", "time_s": 0.05, "chamfer": 0.0002}]})");
+  write(r / "report" / "command.txt", "vc3d-report --runs runs --output-dir report\n");  // not a result
   write(r / "bench-surface-quick" / "command.txt", "vc3d-bench-surface --quick\n");
   write(r / "bench-surface-quick" / "result.json", R"({"benchmark": "surface", "threads": 2, "runs": [
       {"name": "quick-only-run", "method": "mls", "degree": 1, "time_s": 0.5, "chamfer": 0.003}]})");
@@ -346,6 +347,7 @@ BOOST_AUTO_TEST_CASE(page_is_self_contained_and_ordered_like_the_course) {
   const Built& b = built();
   const std::string& html = b.html;
   BOOST_TEST(html.find("src=\"http") == std::string::npos);  // offline: nothing fetched
+  BOOST_TEST(html.find("id=\"other\"") == std::string::npos);  // an earlier report is no run to show
   BOOST_TEST(html.find("OrbitControls") != std::string::npos);
   // Headings in the course's order, each answer under its problem.
   std::vector<std::size_t> at;

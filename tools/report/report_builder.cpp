@@ -38,6 +38,7 @@ std::string read_web_asset(const fs::path& dir, const std::string& name) {
 std::map<Section, Runs> select_runs(const std::vector<Run>& runs) {
   std::map<std::pair<Section, std::string>, const Run*> chosen;
   for (const auto& run : runs) {
+    if (run.tool == "vc3d-report") continue;  // an earlier report among the run folders
     const auto key = std::make_pair(run.section, slot_of(run));
     auto it = chosen.find(key);
     if (it == chosen.end() || !(is_quick(run) && !is_quick(*it->second))) chosen[key] = &run;
