@@ -43,6 +43,6 @@ implicit_function:
 render:
   weights: nerf/lego_mlp.pt
   n_views: 20
-  radius: 3.0
+  radius: 4.0
   height: 2.0
   focal: 2.0

@@ -15,7 +15,7 @@ data="$shared/lego_400"
 views=20 test_views=8 minutes=1 size="[64,64]" every=5
 if [ "$quick" = "1" ]; then views=5 test_views=4 minutes=0.5 size="[32,32]" every=2; fi
 "$VC3D_BIN/vc3d-nerf" render --config configs/nerf_lego_fast.yaml --views "$views" --overwrite \
-  --set render.radius=4.0 --output-dir "$out/render"
+  --output-dir "$out/render"
 if [ -d "$data" ]; then
   "$VC3D_BIN/vc3d-nerf" evaluate --config configs/nerf_lego_fast.yaml --data "$data" --max-views "$test_views" \
     --overwrite --output-dir "$out/evaluate-fast"

@@ -26,7 +26,7 @@ struct NerfRecipe {
   // Rendering.
   std::string shipped_weights;            // path under data/ of the shipped weights
   int orbit_views = 20;
-  double orbit_radius = 3.0;
+  double orbit_radius = 4.0;              // the course's create_surround_cameras(4.0, ...)
   double orbit_height = 2.0;
   double orbit_focal = 2.0;
   int grid_views = 8;                     // views in evaluate's side-by-side grid
