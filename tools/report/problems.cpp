@@ -10,7 +10,7 @@
 
 #include "theory.h"
 #include "vc3d/rendering/image_io.h"
-#include "vc3d/rendering/nerf/image_metrics.h"
+#include "vc3d/rendering/image_metrics.h"
 
 namespace vc3d::report {
 namespace fs = std::filesystem;
@@ -86,7 +86,7 @@ std::optional<double> picture_psnr(const fs::path& mine, const fs::path& referen
         if (t.size(0) == h && t.size(1) == w) return t.contiguous();
         return at::adaptive_avg_pool2d(t.permute({2, 0, 1}).unsqueeze(0), {h, w}).squeeze(0).permute({1, 2, 0}).contiguous();
       };
-      sum += rendering::nerf::psnr(fit(x), fit(y));
+      sum += rendering::psnr(fit(x), fit(y));
       if (size) *size = std::to_string(a[i].size(1)) + "x" + std::to_string(a[i].size(0));
     }
     if (frames) *frames = static_cast<int>(pairs.size());
