@@ -148,13 +148,6 @@ PcdHeader inspect_header(const fs::path& path) {
   return h;
 }
 
-template <typename T>
-void put(std::string& out, T value) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  out.append(bytes, sizeof(T));
-}
-
 }  // namespace
 
 PointCloud read_pcd_points(const fs::path& path, const PlyReadOptions& options) {

@@ -2,7 +2,10 @@
 // silently zero double-typed coordinates, see docs/toolchain.md), after our own header check
 // against the file size. Writing is done here (a few lines) so that property names (nx, red ...)
 // and types (double or float, uchar colours) are exactly what the rest of vc3d expects.
+// PointStream (point_io.h) lives here too: it decodes binary PLY chunk by chunk and serves
+// every other format from a whole read.
 #include "vc3d/geometry/ply_io.h"
+#include "vc3d/geometry/point_io.h"
 
 #include <algorithm>
 #include <array>
@@ -22,6 +25,7 @@
 
 #include "vc3d/common/atomic_file.h"
 #include "pcl_cloud.h"
+#include "point_formats.h"
 
 namespace vc3d::geometry {
 namespace {
@@ -194,13 +198,6 @@ pcl::PCLPointCloud2 load_cloud(const fs::path& path, const PlyHeader& header) {
   return cloud;
 }
 
-template <typename T>
-void put(std::string& out, T value) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  out.append(bytes, sizeof(T));
-}
-
 std::string format_line(const PlyWriteOptions& options) {
   return options.binary ? "format binary_little_endian 1.0\n" : "format ascii 1.0\n";
 }
@@ -208,9 +205,9 @@ std::string format_line(const PlyWriteOptions& options) {
 void put_real(std::string& out, double v, const PlyWriteOptions& options, bool first) {
   if (options.binary) {
     if (options.float32)
-      put(out, static_cast<float>(v));
+      detail::put(out, static_cast<float>(v));
     else
-      put(out, v);
+      detail::put(out, v);
   } else {
     char text[40];
     std::snprintf(text, sizeof text, options.float32 ? "%s%.9g" : "%s%.17g", first ? "" : " ", v);
@@ -267,7 +264,7 @@ PointCloud read_ply_points(const fs::path& path, const PlyReadOptions& options) 
   return detail::cloud_from_pcl(cloud, "PLY file " + path.string(), options, /*skip_invalid=*/false);
 }
 
-struct PlyPointStream::State {
+struct PointStream::State {
   fs::path path;
   PlyReadOptions options;
   std::int64_t size = 0, next = 0;
@@ -359,11 +356,19 @@ std::vector<std::string> vertex_property_types(const fs::path& path) {
 
 }  // namespace
 
-PlyPointStream::PlyPointStream(const fs::path& path, const PlyReadOptions& options)
+PointStream::PointStream(const fs::path& path, const PlyReadOptions& options)
     : state_(std::make_unique<State>()) {
   State& s = *state_;
   s.path = path;
   s.options = options;
+  if (file_format_of(path) != FileFormat::ply) {
+    s.whole = read_points(path, options);
+    s.size = s.whole.points.rows();
+    s.normals = s.whole.has_normals();
+    s.colours = s.whole.has_colours();
+    s.quality = s.whole.has_quality();
+    return;
+  }
   const PlyHeader header = inspect_header(path);
   const PlyElement* vertex = find_element(header, "vertex");
   if (!vertex || !has_property(*vertex, "x") || !has_property(*vertex, "y") || !has_property(*vertex, "z"))
@@ -398,23 +403,23 @@ PlyPointStream::PlyPointStream(const fs::path& path, const PlyReadOptions& optio
   if (!s.in) throw std::runtime_error("cannot open PLY file " + path.string());
 }
 
-PlyPointStream::~PlyPointStream() = default;
-PlyPointStream::PlyPointStream(PlyPointStream&&) noexcept = default;
-PlyPointStream& PlyPointStream::operator=(PlyPointStream&&) noexcept = default;
+PointStream::~PointStream() = default;
+PointStream::PointStream(PointStream&&) noexcept = default;
+PointStream& PointStream::operator=(PointStream&&) noexcept = default;
 
-std::int64_t PlyPointStream::size() const { return state_->size; }
-bool PlyPointStream::has_normals() const { return state_->normals; }
-bool PlyPointStream::has_colours() const { return state_->colours; }
-bool PlyPointStream::streamed() const { return state_->streamed; }
+std::int64_t PointStream::size() const { return state_->size; }
+bool PointStream::has_normals() const { return state_->normals; }
+bool PointStream::has_colours() const { return state_->colours; }
+bool PointStream::streamed() const { return state_->streamed; }
 
-void PlyPointStream::seek(std::int64_t first) {
+void PointStream::seek(std::int64_t first) {
   if (first < 0 || first > state_->size)
-    throw std::out_of_range("PlyPointStream::seek: vertex " + std::to_string(first) + " is outside [0, " +
+    throw std::out_of_range("PointStream::seek: vertex " + std::to_string(first) + " is outside [0, " +
                             std::to_string(state_->size) + "]");
   state_->next = first;
 }
 
-PointCloud PlyPointStream::read(std::int64_t max_points) {
+PointCloud PointStream::read(std::int64_t max_points) {
   State& s = *state_;
   const std::int64_t first = s.next;
   const std::int64_t n = std::max<std::int64_t>(0, std::min(max_points, s.size - first));
@@ -529,7 +534,7 @@ void write_ply_points(const fs::path& path, const PointCloud& cloud,
         const double c = std::min(1.0, std::max(0.0, cloud.colours(i, k)));
         const auto byte = static_cast<std::uint8_t>(std::lround(c * 255.0));
         if (options.binary)
-          put(out, byte);
+          detail::put(out, byte);
         else
           out += " " + std::to_string(static_cast<int>(byte));
       }
@@ -558,8 +563,8 @@ void write_ply_mesh(const fs::path& path, const TriangleMesh& mesh, const PlyWri
   }
   for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
     if (options.binary) {
-      put(out, static_cast<std::uint8_t>(3));
-      for (int k = 0; k < 3; ++k) put(out, static_cast<std::int32_t>(mesh.faces(f, k)));
+      detail::put(out, static_cast<std::uint8_t>(3));
+      for (int k = 0; k < 3; ++k) detail::put(out, static_cast<std::int32_t>(mesh.faces(f, k)));
     } else {
       out += "3 " + std::to_string(mesh.faces(f, 0)) + " " + std::to_string(mesh.faces(f, 1)) +
              " " + std::to_string(mesh.faces(f, 2)) + "\n";

@@ -1,11 +1,21 @@
 #pragma once
 // Private to vc3d::geometry: the readers and writers behind point_io.h's dispatch by extension.
+#include <cstring>
 #include <filesystem>
+#include <string>
 
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/geometry/types.h"
 
 namespace vc3d::geometry::detail {
+
+/// Appends the bytes of `value` (little endian on the machines vc3d runs on) to a binary body.
+template <typename T>
+void put(std::string& out, T value) {
+  char bytes[sizeof(T)];
+  std::memcpy(bytes, &value, sizeof(T));
+  out.append(bytes, sizeof(T));
+}
 
 // pcd_io.cpp
 PointCloud read_pcd_points(const std::filesystem::path& path, const PlyReadOptions& options);

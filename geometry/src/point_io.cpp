@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <optional>
 #include <stdexcept>
 
 #include "point_formats.h"
@@ -113,48 +112,6 @@ void write_mesh(const fs::path& path, const TriangleMesh& mesh, const PlyWriteOp
       throw std::invalid_argument("write_mesh: " + path.string() + " is a " + to_string(format) +
                                   " path, a points format; expected .ply, .off or .obj");
   }
-}
-
-struct PointStream::State {
-  std::optional<PlyPointStream> ply;  // binary or ASCII PLY (streams when it can)
-  PointCloud whole;                   // every other format, read on construction
-  std::int64_t next = 0;
-};
-
-PointStream::PointStream(const fs::path& path, const PlyReadOptions& options) : state_(std::make_unique<State>()) {
-  if (file_format_of(path) == FileFormat::ply)
-    state_->ply.emplace(path, options);
-  else
-    state_->whole = read_points(path, options);
-}
-
-PointStream::~PointStream() = default;
-PointStream::PointStream(PointStream&&) noexcept = default;
-PointStream& PointStream::operator=(PointStream&&) noexcept = default;
-
-std::int64_t PointStream::size() const { return state_->ply ? state_->ply->size() : state_->whole.points.rows(); }
-bool PointStream::has_normals() const { return state_->ply ? state_->ply->has_normals() : state_->whole.has_normals(); }
-bool PointStream::streamed() const { return state_->ply && state_->ply->streamed(); }
-
-void PointStream::seek(std::int64_t first) {
-  if (state_->ply) return state_->ply->seek(first);
-  if (first < 0 || first > size())
-    throw std::out_of_range("PointStream::seek: point " + std::to_string(first) + " is outside [0, " + std::to_string(size()) + "]");
-  state_->next = first;
-}
-
-PointCloud PointStream::read(std::int64_t max_points) {
-  if (state_->ply) return state_->ply->read(max_points);
-  const PointCloud& w = state_->whole;
-  const std::int64_t first = state_->next;
-  const std::int64_t n = std::max<std::int64_t>(0, std::min(max_points, size() - first));
-  state_->next = first + n;
-  PointCloud out;
-  out.points = w.points.middleRows(first, n);
-  if (w.has_normals()) out.normals = w.normals.middleRows(first, n);
-  if (w.has_colours()) out.colours = w.colours.middleRows(first, n);
-  if (w.has_quality()) out.quality = w.quality.segment(first, n);
-  return out;
 }
 
 }  // namespace vc3d::geometry

@@ -34,34 +34,6 @@ struct PlyWriteOptions {
 /// when options.require_normals is set.
 PointCloud read_ply_points(const std::filesystem::path& path, const PlyReadOptions& options = {});
 
-/// Reads the vertices of a PLY file in chunks, for files larger than memory. Binary files whose
-/// first element is `vertex` with scalar properties are decoded chunk by chunk straight from the
-/// file (float, double or integer properties, either endianness); any other PLY is read whole
-/// on construction and served in chunks. Every chunk is checked as read_ply_points checks the
-/// whole file (the header against the file size on construction, then finite values and
-/// non-zero normals, naming the vertex), and the chunks concatenate to read_ply_points' cloud.
-class PlyPointStream {
- public:
-  /// Throws as read_ply_points for a bad header or truncated file.
-  explicit PlyPointStream(const std::filesystem::path& path, const PlyReadOptions& options = {});
-  ~PlyPointStream();
-  PlyPointStream(PlyPointStream&&) noexcept;
-  PlyPointStream& operator=(PlyPointStream&&) noexcept;
-
-  std::int64_t size() const;      ///< vertices in the file
-  bool has_normals() const;       ///< the file has nx, ny and nz
-  bool has_colours() const;       ///< the file has red, green and blue
-  bool streamed() const;          ///< decoded chunk by chunk (false: read whole)
-  /// Next read starts at vertex `first` (0 <= first <= size()); throws std::out_of_range.
-  void seek(std::int64_t first);
-  /// The next at most `max_points` vertices (none at the end). Throws as read_ply_points.
-  PointCloud read(std::int64_t max_points);
-
- private:
-  struct State;
-  std::unique_ptr<State> state_;
-};
-
 /// Reads a triangle mesh (vertex x/y/z, nx/ny/nz when present, and face vertex_indices; polygons
 /// are fan-triangulated).
 /// Throws as read_ply_points, plus std::runtime_error when the file has no faces and
@@ -79,4 +51,13 @@ void write_ply_points(const std::filesystem::path& path, const PointCloud& cloud
 void write_ply_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                     const PlyWriteOptions& options = {});
 
+}  // namespace vc3d::geometry
+
+// PointStream (point_io.h) decodes binary PLY vertices chunk by chunk straight from the file;
+// PlyPointStream is its name from before the other formats.
+#include "vc3d/geometry/point_io.h"
+
+namespace vc3d::geometry {
+class PointStream;
+using PlyPointStream = PointStream;
 }  // namespace vc3d::geometry

@@ -56,9 +56,13 @@ void write_points(const std::filesystem::path& path, const PointCloud& cloud,
 void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                 const PlyWriteOptions& ply_options = {});
 
-/// The points of a file of any format above in chunks: binary PLY is decoded chunk by chunk from
-/// the file (PlyPointStream), every other file is read whole on construction and served in
-/// chunks. The chunks concatenate to read_points' cloud.
+/// The points of a file of any format above in chunks, for files larger than memory. Binary PLY
+/// files whose first element is `vertex` with scalar properties are decoded chunk by chunk
+/// straight from the file (float, double or integer properties, either endianness); any other
+/// file is read whole on construction and served in chunks. Every chunk is checked as
+/// read_ply_points checks a whole file (the header against the file size on construction, then
+/// finite values and non-zero normals, naming the vertex by its index in the file), and the
+/// chunks concatenate to read_points' cloud.
 class PointStream {
  public:
   /// Throws as read_points for a bad file.
@@ -69,6 +73,7 @@ class PointStream {
 
   std::int64_t size() const;   ///< points in the file
   bool has_normals() const;    ///< the file has normals
+  bool has_colours() const;    ///< the file has colours
   bool streamed() const;       ///< decoded chunk by chunk (false: read whole)
   /// Next read starts at point `first` (0 <= first <= size()); throws std::out_of_range.
   void seek(std::int64_t first);
