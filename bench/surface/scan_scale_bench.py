@@ -11,6 +11,7 @@ metrics.json).
 Usage: /usr/bin/python3 scan_scale_bench.py --bin build/bin --mesh bun_zipper.ply --work DIR
        [--sizes 1000000] [--resolutions 512] [--depths 10] [--threads 2] [--noisy]
        [--ranks 1,2] (vc3d under mpirun, when it was built with MPI)
+       [--cgal] (also CGAL's Poisson through vc3d-reconstruct --method cgal-poisson, one process)
 """
 import argparse
 import json
@@ -57,6 +58,7 @@ def main():
     p.add_argument("--samples", type=int, default=200000)
     p.add_argument("--noisy", action="store_true", help="also the noisy set: 0.1%% noise, jittered normals, 1%% outliers")
     p.add_argument("--ranks", default="", help="comma-separated MPI rank counts for vc3d (e.g. 1,2)")
+    p.add_argument("--cgal", action="store_true", help="also CGAL's Poisson (vc3d-reconstruct --method cgal-poisson)")
     p.add_argument("--open3d-worker", action="store_true")
     p.add_argument("--input")
     p.add_argument("--output")
@@ -94,6 +96,15 @@ def main():
                 row.update(quality(args.bin, os.path.join(out, "mesh.ply"), args.mesh, args.samples))
                 rows.append(row)
                 print(json.dumps(row), file=sys.stderr)
+        if args.cgal:
+            out = os.path.join(args.work, f"cgal_{n}{'_noisy' if noisy else ''}")
+            wall, rss, _ = timed([os.path.join(args.bin, "vc3d-reconstruct"), "--input", path, "--method", "cgal-poisson",
+                                  "--threads", str(args.threads), "--output-dir", out, "--set", "images.size=256"], env)
+            row = {"method": "cgal-poisson", "points": n, "noisy": noisy, "wall_s": wall, "peak_rss_mb": rss / 2**20,
+                   "threads": args.threads}
+            row.update(quality(args.bin, os.path.join(out, "mesh.ply"), args.mesh, args.samples))
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr)
         for depth in [int(d) for d in args.depths.split(",") if d]:
             out = os.path.join(args.work, f"open3d_{n}{'_noisy' if noisy else ''}_d{depth}.ply")
             wall, rss, _ = timed([sys.executable, os.path.abspath(__file__), "--open3d-worker", "--input", path,
