@@ -12,6 +12,11 @@ target_sources(vc3d_rendering PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/src/nerf/inverse_cdf.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/nerf/nerf_renderer.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/nerf/blender_dataset.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/nerf/capture_dataset.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/nerf/colmap_model.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/nerf/scene_transform.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/nerf/trainer.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/nerf/image_metrics.cpp)
 target_link_libraries(vc3d_rendering PRIVATE nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+find_package(OpenCV REQUIRED COMPONENTS calib3d)  # undistortion of captured photographs
+target_link_libraries(vc3d_rendering PRIVATE opencv_calib3d)

@@ -1,0 +1,550 @@
+#include "vc3d/rendering/nerf/capture_dataset.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "vc3d/common/input_error.h"
+
+namespace vc3d::rendering::nerf {
+namespace fs = std::filesystem;
+namespace {
+
+using torch::indexing::Slice;
+
+// Photographs whose aspect ratio differs from the output's by more than this are refused.
+constexpr double kAspectTolerance = 0.01;
+
+[[noreturn]] void fail(const fs::path& file, const std::string& what) {
+  throw InputError(file.string() + ": " + what);
+}
+
+// One posed photograph before its image is read. Intrinsics may be partly unknown for
+// nerfstudio files (w, h from the image, cx = w / 2, ...): `camera` then holds zeros (NaN for
+// cx, cy) that resolve_intrinsics fills in once the image size is known.
+struct Frame {
+  fs::path image;          // file to read
+  std::string key;         // relative path, for sorting and split lists
+  torch::Tensor c2w;       // (4, 4) float64, OpenGL camera axes, capture frame
+  PixelCamera camera;      // at (camera.width, camera.height), or zeros when unknown
+  double angle_x = 0, angle_y = 0;  // nerfstudio camera_angle_x / _y when no fl_x / fl_y
+  fs::path source;         // the pose file, for messages
+};
+
+// A path written in a pose file, relative to `base`, that must stay inside it.
+fs::path resolve_inside(const fs::path& base, const std::string& written, const fs::path& source,
+                        const std::string& where, bool png_if_bare) {
+  if (written.empty()) fail(source, where + ": empty image path");
+  const fs::path rel(written);
+  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
+    fail(source, where + ": image path '" + written + "' is absolute, expected a path inside " +
+                     base.string());
+  const fs::path normal = rel.lexically_normal();
+  if (normal.empty() || *normal.begin() == ".." || normal == ".")
+    fail(source, where + ": image path '" + written + "' leaves " + base.string());
+  fs::path out = normal;
+  if (png_if_bare && !out.has_extension()) out += ".png";
+  return out;
+}
+
+// ---- nerfstudio -------------------------------------------------------------------------
+
+double number_or(const nlohmann::json& frame, const nlohmann::json& doc, const char* key,
+                 double fallback, const fs::path& file, const std::string& where) {
+  const nlohmann::json* v = frame.contains(key) ? &frame[key] : doc.contains(key) ? &doc[key] : nullptr;
+  if (!v || v->is_null()) return fallback;
+  if (!v->is_number()) fail(file, where + ": '" + key + "' is not a number");
+  const double d = v->get<double>();
+  if (!std::isfinite(d)) fail(file, where + ": '" + key + "' is not finite");
+  return d;
+}
+
+torch::Tensor read_matrix(const nlohmann::json& m, const fs::path& file, const std::string& where) {
+  if (!m.is_array() || (m.size() != 4 && m.size() != 3))
+    fail(file, where + ": 'transform_matrix' must be a 4x4 (or 3x4) array");
+  auto out = torch::eye(4, torch::kDouble);
+  for (std::size_t r = 0; r < m.size(); ++r) {
+    if (!m[r].is_array() || m[r].size() != 4) fail(file, where + ": 'transform_matrix' rows must have 4 numbers");
+    for (int c = 0; c < 4; ++c) {
+      if (!m[r][c].is_number()) fail(file, where + ": 'transform_matrix' has a non-number");
+      const double v = m[r][c].get<double>();
+      if (!std::isfinite(v)) fail(file, where + ": 'transform_matrix' has a non-finite value");
+      out[r][c] = v;
+    }
+  }
+  return out;
+}
+
+struct NerfstudioCapture {
+  std::vector<Frame> frames;  // sorted by key
+  std::map<std::string, std::set<std::string>> lists;  // "train" / "val" / "test" -> keys
+};
+
+nlohmann::json read_json(const fs::path& file, const std::string& expected) {
+  std::ifstream in(file);
+  if (!in) fail(file, "missing or unreadable (expected " + expected + ")");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, std::string("malformed JSON: ") + e.what());
+  }
+}
+
+NerfstudioCapture read_nerfstudio(const fs::path& root) {
+  const fs::path json = root / "transforms.json";
+  const nlohmann::json doc = read_json(json, "nerfstudio's transforms.json");
+  NerfstudioCapture out;
+  try {
+    if (!doc.is_object()) fail(json, "expected a JSON object at the top level");
+    if (!doc.contains("frames") || !doc["frames"].is_array() || doc["frames"].empty())
+      fail(json, "missing or empty array 'frames'");
+    const auto check_model = [&](const nlohmann::json& o, const std::string& where) {
+      if (!o.contains("camera_model")) return;
+      if (!o["camera_model"].is_string()) fail(json, where + "'camera_model' is not a string");
+      const std::string m = o["camera_model"].get<std::string>();
+      if (m != "OPENCV" && m != "PINHOLE" && m != "SIMPLE_PINHOLE" && m != "PERSPECTIVE")
+        fail(json, where + "camera_model '" + m +
+                       "' is not supported, expected OPENCV, PINHOLE or SIMPLE_PINHOLE (a "
+                       "perspective camera with k1 k2 k3 p1 p2 distortion)");
+    };
+    check_model(doc, "");
+    const auto& frames = doc["frames"];
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const auto& f = frames[i];
+      const std::string where = "frames[" + std::to_string(i) + "]";
+      if (!f.is_object() || !f.contains("file_path") || !f["file_path"].is_string())
+        fail(json, where + ": missing string 'file_path'");
+      if (!f.contains("transform_matrix")) fail(json, where + ": missing 'transform_matrix'");
+      check_model(f, where + ": ");
+      Frame fr;
+      fr.source = json;
+      const fs::path rel = resolve_inside(root, f["file_path"].get<std::string>(), json, where, true);
+      fr.key = rel.generic_string();
+      fr.image = root / rel;
+      fr.c2w = read_matrix(f["transform_matrix"], json, where);
+      PixelCamera& c = fr.camera;
+      c.width = static_cast<int>(number_or(f, doc, "w", 0, json, where));
+      c.height = static_cast<int>(number_or(f, doc, "h", 0, json, where));
+      c.fx = number_or(f, doc, "fl_x", 0, json, where);
+      c.fy = number_or(f, doc, "fl_y", 0, json, where);
+      c.cx = number_or(f, doc, "cx", std::nan(""), json, where);
+      c.cy = number_or(f, doc, "cy", std::nan(""), json, where);
+      c.k1 = number_or(f, doc, "k1", 0, json, where);
+      c.k2 = number_or(f, doc, "k2", 0, json, where);
+      c.k3 = number_or(f, doc, "k3", 0, json, where);
+      c.p1 = number_or(f, doc, "p1", 0, json, where);
+      c.p2 = number_or(f, doc, "p2", 0, json, where);
+      if (number_or(f, doc, "k4", 0, json, where) != 0)
+        fail(json, where + ": k4 is not zero: fisheye and FULL_OPENCV distortion are not "
+                           "supported, expected OPENCV's k1 k2 k3 p1 p2");
+      fr.angle_x = number_or(f, doc, "camera_angle_x", 0, json, where);
+      fr.angle_y = number_or(f, doc, "camera_angle_y", 0, json, where);
+      if (c.fx == 0 && !(fr.angle_x > 0 && fr.angle_x < M_PI))
+        fail(json, where + ": no focal length: expected 'fl_x' (pixels) or 'camera_angle_x' "
+                           "(radians, in (0, pi))");
+      if (c.fx < 0 || c.fy < 0 || c.width < 0 || c.height < 0)
+        fail(json, where + ": negative fl_x, fl_y, w or h");
+      out.frames.push_back(std::move(fr));
+    }
+    for (const char* split : {"train", "val", "test"}) {
+      const std::string key = std::string(split) + "_filenames";
+      if (!doc.contains(key)) continue;
+      if (!doc[key].is_array()) fail(json, "'" + key + "' is not an array of file names");
+      auto& set = out.lists[split];
+      for (const auto& name : doc[key]) {
+        if (!name.is_string()) fail(json, "'" + key + "' holds a non-string");
+        set.insert(resolve_inside(root, name.get<std::string>(), json, key, true).generic_string());
+      }
+    }
+  } catch (const nlohmann::json::exception& e) {
+    fail(json, std::string("malformed field: ") + e.what());
+  }
+  std::stable_sort(out.frames.begin(), out.frames.end(),
+                   [](const Frame& a, const Frame& b) { return a.key < b.key; });
+  std::set<std::string> keys;
+  for (const auto& f : out.frames) keys.insert(f.key);
+  for (const auto& [split, names] : out.lists)
+    for (const auto& n : names)
+      if (!keys.count(n))
+        fail(json, "'" + split + "_filenames' names '" + n + "', which no frame's file_path is");
+  return out;
+}
+
+// ---- COLMAP -------------------------------------------------------------------------------
+
+fs::path colmap_model_dir(const fs::path& root) {
+  for (const fs::path& dir : {root / "sparse" / "0", root / "sparse"})
+    if (fs::exists(dir / "cameras.bin") || fs::exists(dir / "cameras.txt")) return dir;
+  return {};
+}
+
+struct ColmapCapture {
+  std::vector<Frame> frames;  // sorted by image name
+  torch::Tensor points;       // (N, 3) float64
+  std::set<std::string> test_names;
+  bool has_test_list = false;
+};
+
+ColmapCapture read_colmap(const fs::path& root) {
+  const fs::path dir = colmap_model_dir(root);
+  const ColmapModel model = read_colmap_model(dir);
+  const fs::path images_file = dir / (fs::exists(dir / "images.bin") && fs::exists(dir / "cameras.bin")
+                                          ? "images.bin"
+                                          : "images.txt");
+  ColmapCapture out;
+  out.points = model.points;
+  for (const auto& im : model.images) {
+    Frame fr;
+    fr.source = images_file;
+    const fs::path rel = resolve_inside(root / "images", im.name, images_file, "image '" + im.name + "'", false);
+    fr.key = rel.generic_string();
+    fr.image = root / "images" / rel;
+    fr.c2w = camera_to_world_opengl(im);
+    fr.camera = model.cameras.at(im.camera_id).intrinsics;
+    out.frames.push_back(std::move(fr));
+  }
+  std::stable_sort(out.frames.begin(), out.frames.end(),
+                   [](const Frame& a, const Frame& b) { return a.key < b.key; });
+  // test_images.txt beside sparse/ (the root), one image name a line.
+  const fs::path list = root / "test_images.txt";
+  if (fs::exists(list)) {
+    std::ifstream in(list);
+    if (!in) fail(list, "unreadable");
+    out.has_test_list = true;
+    std::set<std::string> keys;
+    for (const auto& f : out.frames) keys.insert(f.key);
+    std::string line;
+    int no = 0;
+    while (std::getline(in, line)) {
+      ++no;
+      while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
+      const auto first = line.find_first_not_of(" \t");
+      if (first == std::string::npos || line[first] == '#') continue;
+      const std::string key =
+          resolve_inside(root / "images", line.substr(first), list, "line " + std::to_string(no), false)
+              .generic_string();
+      if (!keys.count(key))
+        fail(list, "line " + std::to_string(no) + ": '" + key + "' is not an image of the model");
+      out.test_names.insert(key);
+    }
+  }
+  return out;
+}
+
+// ---- splits -----------------------------------------------------------------------------
+
+void check_split_name(const std::string& split) {
+  if (split != "train" && split != "val" && split != "test")
+    throw std::invalid_argument("capture split '" + split + "', expected train, val or test");
+}
+
+// Indices of `frames` (sorted) in `split`, given explicit lists or the hold-out rule.
+std::vector<std::size_t> split_indices(const std::vector<Frame>& frames,
+                                       const std::map<std::string, std::set<std::string>>& lists,
+                                       const std::string& split, int holdout_every) {
+  std::vector<std::size_t> out;
+  if (lists.empty()) {
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const bool test = i % static_cast<std::size_t>(holdout_every) == 0;
+      if ((split == "train") != test) out.push_back(i);
+    }
+    return out;
+  }
+  const auto get = [&](const char* s) -> const std::set<std::string>* {
+    const auto it = lists.find(s);
+    return it == lists.end() ? nullptr : &it->second;
+  };
+  const std::set<std::string>* val = get("val");
+  const std::set<std::string>* test = get("test");
+  if (split == "val" && !val) val = test;
+  if (split == "test" && !test) test = val;
+  const std::set<std::string>* train = get("train");
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const std::string& k = frames[i].key;
+    bool in = false;
+    if (split == "train") {
+      in = train ? train->count(k) > 0
+                 : !((val && val->count(k)) || (test && test->count(k)));
+    } else {
+      const std::set<std::string>* s = split == "val" ? val : test;
+      in = s && s->count(k);
+    }
+    if (in) out.push_back(i);
+  }
+  return out;
+}
+
+// Every frame of the capture with the lists that define its splits.
+struct Capture {
+  CaptureLayout layout;
+  std::vector<Frame> frames;
+  std::map<std::string, std::set<std::string>> lists;
+  torch::Tensor points;  // (N, 3) or empty
+  fs::path pose_file;    // for messages
+};
+
+Capture read_capture(const fs::path& root, CaptureLayout layout) {
+  Capture c;
+  c.layout = layout;
+  if (layout == CaptureLayout::nerfstudio) {
+    NerfstudioCapture ns = read_nerfstudio(root);
+    c.frames = std::move(ns.frames);
+    c.lists = std::move(ns.lists);
+    c.pose_file = root / "transforms.json";
+  } else {
+    ColmapCapture cm = read_colmap(root);
+    c.frames = std::move(cm.frames);
+    c.points = cm.points;
+    if (cm.has_test_list) c.lists["test"] = cm.test_names;
+    c.pose_file = colmap_model_dir(root);
+  }
+  return c;
+}
+
+torch::Tensor stack_poses(const std::vector<Frame>& frames, const std::vector<std::size_t>& idx) {
+  std::vector<torch::Tensor> p;
+  for (std::size_t i : idx) p.push_back(frames[i].c2w);
+  return torch::stack(p);
+}
+
+// ---- Blender ------------------------------------------------------------------------------
+
+// The camera-to-world matrices of transforms_train.json, without opening an image.
+torch::Tensor blender_train_poses(const fs::path& root) {
+  const fs::path json = root / "transforms_train.json";
+  const nlohmann::json doc = read_json(json, "the Blender format's transforms_train.json");
+  std::vector<torch::Tensor> poses;
+  try {
+    if (!doc.is_object() || !doc.contains("frames") || !doc["frames"].is_array() || doc["frames"].empty())
+      fail(json, "missing or empty array 'frames'");
+    for (std::size_t i = 0; i < doc["frames"].size(); ++i) {
+      const auto& f = doc["frames"][i];
+      const std::string where = "frames[" + std::to_string(i) + "]";
+      if (!f.is_object() || !f.contains("transform_matrix")) fail(json, where + ": missing 'transform_matrix'");
+      poses.push_back(read_matrix(f["transform_matrix"], json, where));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    fail(json, std::string("malformed field: ") + e.what());
+  }
+  return torch::stack(poses);
+}
+
+// ---- images -------------------------------------------------------------------------------
+
+// The image of `frame` as float32 RGB at its own size, RGBA composited on `background`.
+cv::Mat read_rgb(const Frame& frame, const std::array<float, 3>& background) {
+  std::error_code ec;
+  if (!fs::is_regular_file(frame.image, ec))
+    fail(frame.image, "missing or unreadable image (named by " + frame.source.string() + ")");
+  cv::Mat raw = cv::imread(frame.image.string(), cv::IMREAD_UNCHANGED);
+  if (raw.empty())
+    fail(frame.image, "missing or unreadable image (named by " + frame.source.string() + ")");
+  if (raw.channels() != 1 && raw.channels() != 3 && raw.channels() != 4)
+    fail(frame.image, "has " + std::to_string(raw.channels()) + " channels, expected grey, RGB or RGBA");
+  if (raw.depth() != CV_8U && raw.depth() != CV_16U) fail(frame.image, "expected an 8- or 16-bit image");
+  cv::Mat img;
+  raw.convertTo(img, CV_32F, raw.depth() == CV_8U ? 1.0 / 255.0 : 1.0 / 65535.0);
+  std::vector<cv::Mat> ch;
+  cv::split(img, ch);  // B, G, R(, A), or grey
+  if (ch.size() == 1) ch = {ch[0], ch[0], ch[0]};
+  const cv::Mat alpha = ch.size() == 4 ? ch[3] : cv::Mat();
+  std::vector<cv::Mat> rgb(3);
+  for (int c = 0; c < 3; ++c) {
+    const cv::Mat& src = ch[2 - c];
+    rgb[c] = alpha.empty() ? src : cv::Mat(src.mul(alpha) + (1.0f - alpha) * background[c]);
+  }
+  cv::Mat merged;
+  cv::merge(rgb, merged);
+  return merged;
+}
+
+// Fills the unknowns of a nerfstudio camera from the image size, and scales stated intrinsics
+// to the image actually read (a downscaled copy of the photographs).
+PixelCamera resolve_intrinsics(const Frame& frame, int image_w, int image_h) {
+  PixelCamera c = frame.camera;
+  const int w = c.width > 0 ? c.width : image_w;
+  const int h = c.height > 0 ? c.height : image_h;
+  if (c.fx == 0) c.fx = 0.5 * w / std::tan(0.5 * frame.angle_x);
+  if (c.fy == 0) c.fy = frame.angle_y > 0 && frame.angle_y < M_PI ? 0.5 * h / std::tan(0.5 * frame.angle_y) : c.fx;
+  if (std::isnan(c.cx)) c.cx = 0.5 * w;
+  if (std::isnan(c.cy)) c.cy = 0.5 * h;
+  const double sx = double(image_w) / w, sy = double(image_h) / h;
+  c.fx *= sx;
+  c.cx *= sx;
+  c.fy *= sy;
+  c.cy *= sy;
+  c.width = image_w;
+  c.height = image_h;
+  return c;
+}
+
+// Undistorts `img` (float32 RGB, camera `c` at its size) into the pinhole camera of the same
+// fx fy cx cy. OpenCV puts the centre of the top-left pixel at (0, 0), COLMAP at (0.5, 0.5).
+cv::Mat undistort(const cv::Mat& img, const PixelCamera& c, const std::array<float, 3>& background) {
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx - 0.5, 0, c.fy, c.cy - 0.5, 0, 0, 1);
+  const cv::Mat D = (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
+  cv::Mat map_x, map_y, out;
+  cv::initUndistortRectifyMap(K, D, cv::Mat(), K, img.size(), CV_32FC1, map_x, map_y);
+  cv::remap(img, out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(background[0], background[1], background[2]));
+  return out;
+}
+
+CaptureSplit load_frames(const Capture& capture, const std::vector<std::size_t>& idx,
+                         const SceneTransform& transform, const CaptureOptions& o) {
+  CaptureSplit out;
+  out.layout = capture.layout;
+  out.transform = transform;
+  BlenderSplit& s = out.views;
+  s.width = o.image.width;
+  s.height = o.image.height;
+  std::vector<torch::Tensor> images, poses;
+  for (std::size_t i : idx) {
+    const Frame& f = capture.frames[i];
+    cv::Mat img = read_rgb(f, o.image.background);
+    PixelCamera cam = resolve_intrinsics(f, img.cols, img.rows);
+    const double want = double(o.image.width) / o.image.height, have = double(img.cols) / img.rows;
+    if (std::abs(want - have) > kAspectTolerance * have)
+      fail(f.image, "is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
+                        ", whose aspect ratio differs from the requested " +
+                        std::to_string(o.image.width) + "x" + std::to_string(o.image.height) +
+                        " by more than 1%");
+    if (cam.distorted()) img = undistort(img, cam, o.image.background);
+    cam.k1 = cam.k2 = cam.k3 = cam.p1 = cam.p2 = 0;
+    cv::Mat resized = img;
+    if (img.cols != o.image.width || img.rows != o.image.height)
+      cv::resize(img, resized, cv::Size(o.image.width, o.image.height), 0, 0, cv::INTER_AREA);
+    const double sx = double(o.image.width) / cam.width, sy = double(o.image.height) / cam.height;
+    cam.fx *= sx;
+    cam.cx *= sx;
+    cam.fy *= sy;
+    cam.cy *= sy;
+    cam.width = o.image.width;
+    cam.height = o.image.height;
+    images.push_back(torch::from_blob(resized.data, {o.image.height, o.image.width, 3}, torch::kFloat)
+                         .clone()
+                         .clamp(0, 1));
+    const torch::Tensor pose = poses_to_field_frame(f.c2w, transform).to(torch::kFloat);
+    poses.push_back(pose);
+    s.cameras.push_back(camera_from_pixels(pose, cam));
+    out.intrinsics.push_back(cam);
+    s.files.push_back(f.image);
+  }
+  s.images = torch::stack(images);
+  s.camera_to_world = torch::stack(poses);
+  s.focal_px = out.intrinsics.front().fx;
+  s.camera_angle_x = 2 * std::atan(0.5 * s.width / s.focal_px);
+  return out;
+}
+
+}  // namespace
+
+std::string to_string(CaptureLayout layout) {
+  switch (layout) {
+    case CaptureLayout::blender: return "blender";
+    case CaptureLayout::nerfstudio: return "nerfstudio";
+    case CaptureLayout::colmap: return "colmap";
+  }
+  return "blender";
+}
+
+CaptureLayout detect_capture_layout(const fs::path& root) {
+  if (!fs::is_directory(root)) fail(root, "capture folder not found");
+  if (fs::exists(root / "transforms_train.json")) return CaptureLayout::blender;
+  if (fs::exists(root / "transforms.json")) return CaptureLayout::nerfstudio;
+  if (!colmap_model_dir(root).empty()) return CaptureLayout::colmap;
+  fail(root, "no capture found: looked for transforms_train.json (Blender), transforms.json "
+             "(nerfstudio), and sparse/0/cameras.{bin,txt} or sparse/cameras.{bin,txt} (COLMAP)");
+}
+
+void validate(const CaptureOptions& o) {
+  validate(o.image);
+  validate(o.normalization);
+  if (o.holdout_every < 2)
+    throw std::invalid_argument("CaptureOptions.holdout_every = " + std::to_string(o.holdout_every) +
+                                ", expected >= 2");
+  if (o.transform && (!(o.transform->scale > 0) || !std::isfinite(o.transform->scale) ||
+                      !std::isfinite(o.transform->centre[0]) || !std::isfinite(o.transform->centre[1]) ||
+                      !std::isfinite(o.transform->centre[2])))
+    throw std::invalid_argument("CaptureOptions.transform: scale " +
+                                std::to_string(o.transform->scale) +
+                                ", expected > 0 and a finite centre");
+}
+
+SceneTransform capture_scene_transform(const fs::path& root, const CaptureOptions& options) {
+  validate(options);
+  if (options.transform) return *options.transform;
+  const CaptureLayout layout = detect_capture_layout(root);
+  NormalizationOptions n = options.normalization;
+  if (layout == CaptureLayout::blender) {
+    if (n.mode == PoseNormalization::automatic || n.mode == PoseNormalization::none) return {};
+    return fit_scene_transform(blender_train_poses(root), torch::Tensor(), n);
+  }
+  const Capture capture = read_capture(root, layout);  // read and checked whatever the mode
+  if (n.mode == PoseNormalization::none) return {};
+  const auto train = split_indices(capture.frames, capture.lists, "train", options.holdout_every);
+  if (train.empty()) fail(capture.pose_file, "the training split is empty");
+  try {
+    return fit_scene_transform(stack_poses(capture.frames, train), capture.points, n);
+  } catch (const std::invalid_argument& e) {
+    fail(capture.pose_file, e.what());
+  }
+}
+
+CaptureSplit load_capture_split(const fs::path& root, const std::string& split,
+                                const CaptureOptions& options) {
+  validate(options);
+  check_split_name(split);
+  const CaptureLayout layout = detect_capture_layout(root);
+  const SceneTransform transform = capture_scene_transform(root, options);
+  if (layout == CaptureLayout::blender) {
+    CaptureSplit out;
+    out.layout = layout;
+    out.transform = transform;
+    out.views = load_blender_split(root, split, options.image);
+    BlenderSplit& s = out.views;
+    s.camera_to_world = poses_to_field_frame(s.camera_to_world, transform);
+    for (std::int64_t v = 0; v < s.camera_to_world.size(0); ++v) {
+      PixelCamera c;
+      c.width = s.width;
+      c.height = s.height;
+      c.fx = c.fy = s.focal_px;
+      c.cx = 0.5 * s.width;
+      c.cy = 0.5 * s.height;
+      out.intrinsics.push_back(c);
+      s.cameras[v] = camera_from_blender(s.camera_to_world[v], s.camera_angle_x,
+                                         ImageSize{s.width, s.height});
+    }
+    return out;
+  }
+  const Capture capture = read_capture(root, layout);
+  std::vector<std::size_t> idx = split_indices(capture.frames, capture.lists, split, options.holdout_every);
+  if (idx.empty()) fail(capture.pose_file, "the " + split + " split is empty");
+  if (options.image.max_views > 0 && idx.size() > static_cast<std::size_t>(options.image.max_views))
+    idx.resize(options.image.max_views);
+  return load_frames(capture, idx, transform, options);
+}
+
+PerspectiveCamera camera_from_pixels(const torch::Tensor& c2w, const PixelCamera& c) {
+  if (!(c.width > 0 && c.height > 0 && c.fx > 0 && c.fy > 0))
+    throw std::invalid_argument("camera_from_pixels: camera " + std::to_string(c.width) + "x" +
+                                std::to_string(c.height) + " with focal (" + std::to_string(c.fx) +
+                                ", " + std::to_string(c.fy) + "), expected positive");
+  const ImageSize size{c.width, c.height};
+  // camera_from_blender's pose; its focal length is replaced by the camera's own.
+  PerspectiveCamera camera = camera_from_blender(c2w.to(torch::kFloat), 2 * std::atan(0.5 * c.width / c.fx), size);
+  camera.focal_length = {2.0 * c.fx / c.width, 2.0 * c.fy / c.height};
+  camera.principal_point = {1.0 - 2.0 * c.cx / c.width, 1.0 - 2.0 * c.cy / c.height};
+  return camera;
+}
+
+}  // namespace vc3d::rendering::nerf
