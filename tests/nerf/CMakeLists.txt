@@ -1,9 +1,9 @@
 find_package(nlohmann_json 3.2 REQUIRED)
 vc3d_add_test_suite(vc3d_nerf_tests
   SOURCES main.cpp grid_encoding_test.cpp sampling_test.cpp blender_dataset_test.cpp
-          training_test.cpp capture_dataset_test.cpp
+          training_test.cpp capture_dataset_test.cpp density_mesh_test.cpp
   LIBS vc3d::rendering vc3d_nerf_recipe nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
-  SUITES grid_encoding sampling blender_dataset training capture_dataset)
+  SUITES grid_encoding sampling blender_dataset training capture_dataset density_mesh)
 if(TARGET vc3d-nerf)
   add_dependencies(vc3d_nerf_tests vc3d-nerf)
 endif()
