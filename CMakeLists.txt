@@ -120,5 +120,6 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/vc3dConfigVersion.cmake
 export(EXPORT vc3dTargets NAMESPACE vc3d:: FILE ${PROJECT_BINARY_DIR}/vc3dTargets.cmake)
 install(EXPORT vc3dTargets NAMESPACE vc3d:: DESTINATION ${VC3D_CMAKE_INSTALL_DIR})
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vc3d)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vc3d/configs)  # tools' recipes
 install(FILES ${PROJECT_BINARY_DIR}/vc3dConfig.cmake ${PROJECT_BINARY_DIR}/vc3dConfigVersion.cmake
   DESTINATION ${VC3D_CMAKE_INSTALL_DIR})

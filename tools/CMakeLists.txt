@@ -8,7 +8,8 @@ add_library(vc3d_tool_support STATIC
 target_include_directories(vc3d_tool_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(vc3d_tool_support PUBLIC vc3d::common CLI11::CLI11 yaml-cpp
   PRIVATE torch OpenMP::OpenMP_CXX)
-target_compile_definitions(vc3d_tool_support PRIVATE VC3D_DATA_DIR="${VC3D_DATA_DIR}")
+target_compile_definitions(vc3d_tool_support PRIVATE VC3D_DATA_DIR="${VC3D_DATA_DIR}"
+  VC3D_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
 vc3d_set_warnings(vc3d_tool_support)
 
 # `cmake --build <build> --target vc3d-tools` builds the libraries and every tool, without the

@@ -170,6 +170,34 @@ BOOST_AUTO_TEST_CASE(lock_refuses_a_live_process_and_replaces_a_dead_ones) {
   BOOST_TEST(!fs::exists(out / ".vc3d.lock"));
 }
 
+BOOST_AUTO_TEST_CASE(configs_are_found_outside_the_checkout) {
+  // From a folder without configs/, "configs/x.yaml" and "x.yaml" name the source tree's recipe
+  // (the build-tree default; installed tools look in <prefix>/share/vc3d/configs first, which
+  // tests/consumer checks); $VC3D_CONFIG_DIR comes before both; a path that exists wins.
+  TempDir dir;
+  const fs::path cwd = fs::current_path();
+  fs::current_path(dir.path);
+  const fs::path source = fs::path(VC3D_SOURCE_DIR) / "configs" / "nerf_lego_fast.yaml";
+  BOOST_TEST(fs::equivalent(vt::config_path("configs/nerf_lego_fast.yaml"), source));
+  BOOST_TEST(fs::equivalent(vt::config_path("nerf_lego_fast.yaml"), source));
+  std::ofstream(dir.path / "mine.yaml") << "a: 1\n";
+  BOOST_TEST(vt::config_path("mine.yaml") == fs::path("mine.yaml"));
+  fs::create_directories(dir.path / "own");
+  std::ofstream(dir.path / "own" / "nerf_lego_fast.yaml") << "a: 2\n";
+  ::setenv("VC3D_CONFIG_DIR", (dir.path / "own").c_str(), 1);
+  BOOST_TEST(vt::config_path("configs/nerf_lego_fast.yaml") == dir.path / "own" / "nerf_lego_fast.yaml");
+  ::unsetenv("VC3D_CONFIG_DIR");
+  try {
+    vt::config_path("configs/no_such_recipe.yaml");
+    BOOST_ERROR("no exception for a missing recipe");
+  } catch (const vt::ConfigError& e) {
+    const std::string what = e.what();
+    BOOST_TEST(what.find("no_such_recipe.yaml") != std::string::npos, what);
+    BOOST_TEST(what.find((fs::path(VC3D_SOURCE_DIR) / "configs").string()) != std::string::npos, what);
+  }
+  fs::current_path(cwd);
+}
+
 BOOST_AUTO_TEST_SUITE_END()
 
 BOOST_AUTO_TEST_SUITE(interrupt)

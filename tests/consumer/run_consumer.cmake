@@ -34,6 +34,23 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "consumer: vc3d_consumer exited with ${rc}")
 endif()
 
+# Installed tools find their recipes and shipped weights under <prefix>/share/vc3d: vc3d-nerf
+# renders one frame from a folder outside the checkout, the recipe named by its file name alone.
+if(INSTALL_PREFIX)
+  if(NOT EXISTS ${INSTALL_PREFIX}/share/vc3d/configs/nerf_lego_fast.yaml)
+    message(FATAL_ERROR "consumer: configs/ not installed under ${INSTALL_PREFIX}/share/vc3d")
+  endif()
+  set(run_dir ${CONSUMER_BINARY}/installed-nerf)
+  file(MAKE_DIRECTORY ${run_dir})
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env --unset=VC3D_DATA_DIR --unset=VC3D_CONFIG_DIR
+                          ${INSTALL_PREFIX}/bin/vc3d-nerf render --config nerf_lego_fast.yaml
+                          --views 1 --output-dir ${run_dir}/out --threads 1
+                  WORKING_DIRECTORY ${run_dir} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0 OR NOT EXISTS ${run_dir}/out/render_nerf.gif)
+    message(FATAL_ERROR "consumer: installed vc3d-nerf render --config nerf_lego_fast.yaml failed (${rc}): ${err}")
+  endif()
+endif()
+
 if(INSTALL_PREFIX AND PYTHON_EXECUTABLE)
   set(check [=[
 import os, sys, torch, vc3d

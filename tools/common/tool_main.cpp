@@ -272,7 +272,7 @@ vc3d::Interrupted interrupted_with_checkpoint(const std::string& where,
 
 Config load_config(const CommonOptions& options, const std::string& fallback_yaml) {
   Config config = !options.config_path.empty()
-                      ? Config::from_file(options.config_path)
+                      ? Config::from_file(config_path(options.config_path))
                       : Config::from_string(fallback_yaml, "built-in default config");
   for (const auto& assignment : options.overrides) config.set(assignment);
   return config;
@@ -283,6 +283,31 @@ void write_resolved_config(const CommonOptions& options, const Config& config) {
   if (!command_line().empty()) {
     write_text_atomically(options.output_dir / "command.txt", command_line() + "\n");
   }
+}
+
+std::filesystem::path config_path(const std::filesystem::path& given) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (given.empty() || fs::exists(given, ec) || given.is_absolute()) return given;
+  std::vector<fs::path> dirs;
+  if (const char* env = std::getenv("VC3D_CONFIG_DIR"); env && *env) dirs.emplace_back(env);
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back(exe.parent_path().parent_path() / "share" / "vc3d" / "configs");
+  dirs.emplace_back(VC3D_CONFIG_DIR);
+  // "configs/x.yaml" (as the docs write it) and "x.yaml" both name configs/x.yaml.
+  fs::path below = given;
+  if (auto it = given.begin(); it != given.end() && *it == "configs") {
+    below.clear();
+    for (++it; it != given.end(); ++it) below /= *it;
+  }
+  std::string looked = "./" + given.string();
+  for (const auto& dir : dirs) {
+    for (const fs::path& candidate : {dir / below, dir / given.filename()}) {
+      if (fs::is_regular_file(candidate, ec)) return candidate;
+    }
+    looked += ", " + (dir / below).string();
+  }
+  throw ConfigError("config file '" + given.string() + "' not found (looked in " + looked + ")");
 }
 
 std::filesystem::path data_path(const std::string& relative) {

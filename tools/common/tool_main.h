@@ -99,6 +99,12 @@ std::string resume_command();
 /// returns the number in use.
 int configure_threads(int requested);
 
+/// The recipe file `given` (--config) names: `given` itself when it exists; else, for a relative
+/// path, the file of that name (or that path below configs/) in $VC3D_CONFIG_DIR when set, in the
+/// installed <prefix>/share/vc3d/configs, and in the source tree's configs/ (the build-tree
+/// default), in that order. Throws ConfigError listing the places looked in when none has it.
+std::filesystem::path config_path(const std::filesystem::path& given);
+
 /// Path of a file shipped in the project's data/ folder: $VC3D_DATA_DIR when set, else the
 /// installed <prefix>/share/vc3d, else the source tree's data/ (the build-tree default).
 std::filesystem::path data_path(const std::string& relative);
