@@ -1,4 +1,5 @@
-// vc3d-nerf: trains, evaluates and renders NeRFs on Blender-format data (docs/nerf.md).
+// vc3d-nerf: trains, evaluates and renders NeRFs on Blender, nerfstudio and COLMAP captures, and
+// meshes their density (docs/nerf.md).
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -9,11 +10,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "density_mesh.h"
 #include "nerf_recipe.h"
 #include "progress.h"
 #include "tool_main.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
+#include "vc3d/geometry/ply_io.h"
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/image_metrics.h"
@@ -38,6 +41,7 @@ struct LoadedModel {
   std::optional<rn::OccupancyGrid> grid;
   fs::path weights;
   std::int64_t steps = 0;
+  rn::SceneTransform scene;  // the capture-to-field transform training saved
 };
 
 // Renders one camera's image (H, W, 3) with the model, adding its samples to `samples`.
@@ -60,7 +64,7 @@ LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
       throw UsageError("no --checkpoint given and the config names no render.weights");
     m.weights = vc3d::tools::data_path(recipe.shipped_weights);
   }
-  m.steps = rn::load_field_checkpoint(m.weights, *m.field, m.grid ? &*m.grid : nullptr);
+  m.steps = rn::load_field_checkpoint(m.weights, *m.field, m.grid ? &*m.grid : nullptr, &m.scene);
   m.field->eval();
   return m;
 }
@@ -96,16 +100,23 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
 
   // Every input is read and checked before the run folder is claimed.
   std::cerr << "vc3d-nerf train: loading " << data << "\n";
-  const rn::BlenderSplit train = rn::load_blender_split(data, "train", recipe.data);
-  rn::BlenderOptions val_opts = recipe.data;
-  val_opts.max_views = recipe.n_val_views;
+  // The field's frame: the checkpoint's when resuming (the one training saw), else fitted on
+  // the capture (the identity for Blender data unless data.normalization says otherwise).
+  namespace vn = vc3d::tools::nerf;
+  const rn::SceneTransform scene = resume ? rn::checkpoint_scene_transform(last)
+                                          : rn::capture_scene_transform(data, vn::capture_options(recipe, 0));
+  const rn::CaptureSplit capture =
+      rn::load_capture_split(data, "train", vn::capture_options(recipe, recipe.data.max_views, scene));
+  const rn::BlenderSplit& train = capture.views;
   std::optional<rn::BlenderSplit> val;
-  if (recipe.n_val_views > 0) val = rn::load_blender_split(data, "test", val_opts);
+  if (recipe.n_val_views > 0)
+    val = rn::load_capture_split(data, "test", vn::capture_options(recipe, recipe.n_val_views, scene)).views;
   auto [origins, directions] = rn::split_rays(train);
   torch::manual_seed(recipe.seed);
   rn::NerfTrainer trainer(rn::make_field(recipe.field), recipe.sampler, recipe.occupancy,
                           recipe.train, train.images.reshape({-1, 3}), origins, directions,
                           vc3d::tools::nerf::background_tensor(recipe));
+  trainer.set_scene_transform(scene);
   const fs::path log_path = opts.output_dir / "train_log.json";
   nlohmann::json log = nlohmann::json::array();
   if (resume) {
@@ -120,6 +131,9 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
     std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
               << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
   }
+  std::cerr << "vc3d-nerf train: " << to_string(capture.layout) << " capture, scene centre ("
+            << scene.centre[0] << ", " << scene.centre[1] << ", " << scene.centre[2] << ") scale "
+            << scene.scale << "\n";
   std::cerr << "vc3d-nerf train: " << trainer.field().describe() << ", " << train.images.size(0)
             << " views " << train.width << "x" << train.height << ", sampler "
             << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
@@ -171,9 +185,8 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
   LoadedModel model = load_model(recipe, checkpoint);
-  rn::BlenderOptions test_opts = recipe.data;
-  test_opts.max_views = max_views;
-  const rn::BlenderSplit test = rn::load_blender_split(data, "test", test_opts);
+  const rn::BlenderSplit test =
+      rn::load_capture_split(data, "test", vc3d::tools::nerf::capture_options(recipe, max_views, model.scene)).views;
   vc3d::tools::begin_run(opts, config);
   const std::int64_t V = test.images.size(0);
   vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
@@ -221,13 +234,21 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   return 0;
 }
 
-int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views) {
+// A command that reads weights and no data: threads set, recipe read and checked, the model
+// loaded, then the run folder claimed.
+std::pair<NerfRecipe, LoadedModel> start_model_run(const vc3d::tools::CommonOptions& opts,
+                                                   const fs::path& checkpoint) {
   vc3d::tools::configure_threads(opts.threads);
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
   LoadedModel model = load_model(recipe, checkpoint);
   vc3d::tools::begin_run(opts, config);
+  return {std::move(recipe), std::move(model)};
+}
+
+int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views) {
+  auto [recipe, model] = start_model_run(opts, checkpoint);
   vr::OrbitOptions orbit;
   orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
   orbit.radius = recipe.orbit_radius;
@@ -261,15 +282,53 @@ int run_export(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
   config.check_all_used();
   if (checkpoint.empty()) throw UsageError("export needs --checkpoint");
   LoadedModel model = load_model(recipe, checkpoint);
-  rn::save_field_weights(output, *model.field, model.grid ? &*model.grid : nullptr, model.steps);
+  rn::save_field_weights(output, *model.field, model.grid ? &*model.grid : nullptr, model.steps, model.scene);
   std::cerr << "vc3d-nerf export: wrote " << output << " (" << fs::file_size(output) << " bytes)\n";
+  return 0;
+}
+
+int run_export_mesh(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint,
+                    const vc3d::tools::nerf::DensityMeshOptions& mesh_opts) {
+  auto [recipe, model] = start_model_run(opts, checkpoint);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto m = vc3d::tools::nerf::extract_density_mesh(
+      *model.field, recipe.sampler.aabb, model.grid ? &*model.grid : nullptr, model.scene, mesh_opts);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (m.mesh.faces.rows() == 0)
+    throw vc3d::InputError("no surface: the density of " + model.weights.string() +
+                           " never crosses --threshold " + format(mesh_opts.threshold) +
+                           " inside sampler.aabb; try a lower threshold");
+  const fs::path mesh_path = opts.output_dir / "mesh.ply";
+  vc3d::geometry::write_ply_mesh(mesh_path, m.mesh);
+  const Eigen::RowVector3d lo = m.mesh.vertices.colwise().minCoeff(), hi = m.mesh.vertices.colwise().maxCoeff();
+  nlohmann::json info = {{"mesh", mesh_path.filename().string()},
+                         {"frame", "capture"},
+                         {"vertices", m.mesh.vertices.rows()},
+                         {"faces", m.mesh.faces.rows()},
+                         {"open_edges", m.open_edges},
+                         {"nonmanifold_edges", m.nonmanifold_edges},
+                         {"box_min", {lo[0], lo[1], lo[2]}},
+                         {"box_max", {hi[0], hi[1], hi[2]}},
+                         {"threshold", mesh_opts.threshold},
+                         {"resolution", mesh_opts.resolution},
+                         {"evaluated_vertices", m.evaluated},
+                         {"grid_vertices", m.grid_vertices},
+                         {"seconds", seconds},
+                         {"scene_centre", model.scene.centre},
+                         {"scene_scale", model.scene.scale},
+                         {"weights", model.weights.string()},
+                         {"threads", torch::get_num_threads()}};
+  vc3d::write_text_atomically(opts.output_dir / "mesh.json", info.dump(2) + "\n");
+  std::cerr << "vc3d-nerf export-mesh: wrote " << mesh_path << " (" << m.mesh.faces.rows()
+            << " faces, " << m.open_edges << " open edges, " << m.evaluated << " of "
+            << m.grid_vertices << " grid vertices evaluated, " << format(seconds, 1) << " s)\n";
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"vc3d-nerf: train, evaluate and render NeRFs on Blender-format data"};
+  CLI::App app{"vc3d-nerf: train, evaluate, render and mesh NeRFs of Blender, nerfstudio and COLMAP captures"};
   app.require_subcommand(1);
   vc3d::tools::CommonOptions train_opts, eval_opts, render_opts;
   fs::path train_data, eval_data, eval_ckpt, render_ckpt;
@@ -278,13 +337,13 @@ int main(int argc, char** argv) {
   int max_views = 0, render_views = 0;
   auto* train = app.add_subcommand("train", "Train a field (checkpoints in --output-dir)");
   vc3d::tools::add_common_options(*train, train_opts);
-  train->add_option("--data", train_data, "Blender-format dataset folder")->required();
+  train->add_option("--data", train_data, "Capture folder: Blender, nerfstudio or COLMAP layout")->required();
   train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt");
   train->add_option("--max-minutes", max_minutes, "Training time budget (overrides the config)")
       ->check(vc3d::tools::number_range(0, 1e6));
   auto* evaluate = app.add_subcommand("evaluate", "PSNR/SSIM over the test split -> metrics.json");
   vc3d::tools::add_common_options(*evaluate, eval_opts);
-  evaluate->add_option("--data", eval_data, "Blender-format dataset folder")->required();
+  evaluate->add_option("--data", eval_data, "Capture folder: Blender, nerfstudio or COLMAP layout")->required();
   evaluate->add_option("--checkpoint", eval_ckpt, "Checkpoint (default: the shipped weights)");
   evaluate->add_option("--max-views", max_views, "Evaluate the first N test views (0: all)")
       ->check(vc3d::tools::integer_range(0, 1000000));
@@ -299,8 +358,19 @@ int main(int argc, char** argv) {
   vc3d::tools::add_common_options(*exporter, export_opts, true, false);
   exporter->add_option("--checkpoint", export_ckpt, "Training checkpoint")->required();
   exporter->add_option("--output", export_out, "Weights file to write")->required();
+  vc3d::tools::CommonOptions mesh_opts;
+  fs::path mesh_ckpt;
+  vc3d::tools::nerf::DensityMeshOptions mesh;
+  auto* mesher = app.add_subcommand("export-mesh", "Marching cubes on the density -> mesh.ply (capture frame)");
+  vc3d::tools::add_common_options(*mesher, mesh_opts);
+  mesher->add_option("--checkpoint", mesh_ckpt, "Checkpoint (default: the shipped weights)");
+  mesher->add_option("--resolution", mesh.resolution, "Grid cells along the box's longest side")
+      ->check(vc3d::tools::integer_range(8, 4096));
+  mesher->add_option("--threshold", mesh.threshold, "Density of the surface (1 / field unit)")
+      ->check(vc3d::tools::number_range(1e-6, 1e9));
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     if (*exporter) return run_export(export_opts, export_ckpt, export_out);
+    if (*mesher) return run_export_mesh(mesh_opts, mesh_ckpt, mesh);
     if (*train) return run_train(train_opts, train_data, resume, max_minutes);
     if (*evaluate) return run_evaluate(eval_opts, eval_data, eval_ckpt, max_views);
     return run_render(render_opts, render_ckpt, render_views);

@@ -32,6 +32,12 @@ NerfRecipe read_recipe(Config& c) {
   for (int i = 0; i < 3; ++i) r.data.background[i] = float(bg[i]);
   r.data.max_views = c.get<int>("data.max_train_views", 0);
   c.get<std::string>("data.dataset_name", "lego");
+  auto& n = r.normalization;
+  n.mode = rn::parse_pose_normalization(c.get<std::string>("data.normalization", "auto"));
+  n.camera_radius = c.get<double>("data.camera_radius", n.camera_radius);
+  n.points_half_extent = c.get<double>("data.points_half_extent", n.points_half_extent);
+  n.points_quantile = c.get<double>("data.points_quantile", n.points_quantile);
+  r.holdout_every = c.get<int>("data.holdout_every", r.holdout_every);
   r.loop.render_chunk = c.get<long long>("renderer.chunk_size", 16384);
   // field
   auto& f = r.field;
@@ -113,8 +119,19 @@ NerfRecipe read_recipe(Config& c) {
   r.orbit_height = c.get<double>("render.height", r.orbit_height);
   r.orbit_focal = c.get<double>("render.focal", r.orbit_focal);
   r.grid_views = c.get<int>("evaluate.grid_views", r.grid_views);
-  rn::validate(r.data);
+  rn::validate(capture_options(r, 0));
   return r;
+}
+
+rn::CaptureOptions capture_options(const NerfRecipe& recipe, int max_views,
+                                   const std::optional<rn::SceneTransform>& transform) {
+  rn::CaptureOptions o;
+  o.image = recipe.data;
+  o.image.max_views = max_views;
+  o.normalization = recipe.normalization;
+  o.holdout_every = recipe.holdout_every;
+  if (transform) o.transform = *transform;
+  return o;
 }
 
 torch::Tensor background_tensor(const NerfRecipe& recipe) {

@@ -21,6 +21,8 @@ struct NerfRecipe {
   std::optional<rendering::nerf::OccupancyGridOptions> occupancy;  // set for the occupancy sampler
   rendering::nerf::TrainOptions train;
   rendering::nerf::BlenderOptions data;
+  rendering::nerf::NormalizationOptions normalization;  // data.normalization, camera_radius, ...
+  int holdout_every = 8;                  // data.holdout_every: test frame every n-th (no lists)
   rendering::nerf::TrainingLoopOptions loop;  // its render_chunk is renderer.chunk_size
   int n_val_views = 2;                    // test views rendered for validation PSNR
   // Rendering.
@@ -34,6 +36,12 @@ struct NerfRecipe {
 
 /// Reads every key (defaults recorded in the config). Throws ConfigError / std::invalid_argument.
 NerfRecipe read_recipe(Config& config);
+
+/// The capture loader's options of the recipe's data section (capture_dataset.h): the image
+/// options, normalisation and hold-out rule, and `transform` when a checkpoint fixes the frame.
+rendering::nerf::CaptureOptions capture_options(
+    const NerfRecipe& recipe, int max_views,
+    const std::optional<rendering::nerf::SceneTransform>& transform = std::nullopt);
 
 /// The background colour as a (3) tensor.
 torch::Tensor background_tensor(const NerfRecipe& recipe);

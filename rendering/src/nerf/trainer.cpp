@@ -44,19 +44,40 @@ torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path
   return ar;
 }
 
-// A weights file (format, field, grid, step) plus what `extra` adds, written atomically.
+// A weights file (format, field, grid, step, scene transform) plus what `extra` adds, written
+// atomically.
 void write_archive(const std::filesystem::path& path, RadianceField& field,
-                   const OccupancyGrid* grid, std::int64_t steps,
+                   const OccupancyGrid* grid, std::int64_t steps, const SceneTransform& scene,
                    const std::function<void(torch::serialize::OutputArchive&)>& extra) {
   torch::serialize::OutputArchive ar, field_ar;
   ar.write("format", c10::IValue(std::string(kFormat)));
   ar.write("field_description", c10::IValue(field.describe()));
   ar.write("step", torch::tensor(steps, torch::kLong));
+  ar.write("scene_centre", torch::tensor({scene.centre[0], scene.centre[1], scene.centre[2]}, torch::kDouble));
+  ar.write("scene_scale", torch::tensor(scene.scale, torch::kDouble));
   if (extra) extra(ar);
   field.save(field_ar);
   ar.write("field", field_ar);
   if (grid) ar.write("occupancy", grid->estimates());
   write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+}
+
+// The scene transform of a checkpoint; files without one (written before transforms were
+// saved) hold the identity.
+SceneTransform read_scene(torch::serialize::InputArchive& ar, const std::filesystem::path& path) {
+  SceneTransform t;
+  torch::Tensor centre, scale;
+  if (!ar.try_read("scene_centre", centre) || !ar.try_read("scene_scale", scale)) return t;
+  if (centre.numel() != 3 || scale.numel() != 1)
+    throw InputError(path.string() + ": corrupt checkpoint (scene transform of the wrong shape)");
+  centre = centre.to(torch::kDouble).flatten();
+  for (int k = 0; k < 3; ++k) t.centre[k] = centre[k].item<double>();
+  t.scale = scale.to(torch::kDouble).item<double>();
+  if (!(t.scale > 0) || !std::isfinite(t.scale) || !std::isfinite(t.centre[0]) ||
+      !std::isfinite(t.centre[1]) || !std::isfinite(t.centre[2]))
+    throw InputError(path.string() + ": corrupt checkpoint (scene scale " + std::to_string(t.scale) +
+                     ", expected positive and a finite centre)");
+  return t;
 }
 
 void read_field(torch::serialize::InputArchive& ar, const std::filesystem::path& path,
@@ -207,7 +228,7 @@ void NerfTrainer::synchronize(
 }
 
 void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
-  write_archive(path, *field_, grid(), step_, [&](torch::serialize::OutputArchive& ar) {
+  write_archive(path, *field_, grid(), step_, scene_, [&](torch::serialize::OutputArchive& ar) {
     ar.write("elapsed_seconds", torch::tensor(elapsed_, torch::kDouble));
     torch::serialize::OutputArchive optim_ar;
     optimizer_->save(optim_ar);
@@ -216,12 +237,13 @@ void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
 }
 
 void NerfTrainer::save_weights(const std::filesystem::path& path) const {
-  save_field_weights(path, *field_, grid_ ? &*grid_ : nullptr, step_);
+  save_field_weights(path, *field_, grid_ ? &*grid_ : nullptr, step_, scene_);
 }
 
 void save_field_weights(const std::filesystem::path& path, RadianceField& field,
-                        const OccupancyGrid* grid, std::int64_t steps) {
-  write_archive(path, field, grid, steps, nullptr);
+                        const OccupancyGrid* grid, std::int64_t steps,
+                        const SceneTransform& transform) {
+  write_archive(path, field, grid, steps, transform, nullptr);
 }
 
 void NerfTrainer::load_weights(const std::filesystem::path& path) {
@@ -231,6 +253,7 @@ void NerfTrainer::load_weights(const std::filesystem::path& path) {
 void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, *field_, grid_ ? &*grid_ : nullptr);
+  scene_ = read_scene(ar, path);
   try {
     torch::Tensor step, elapsed;
     ar.read("step", step);
@@ -246,10 +269,16 @@ void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
   }
 }
 
+SceneTransform checkpoint_scene_transform(const std::filesystem::path& path) {
+  auto ar = open_checkpoint(path);
+  return read_scene(ar, path);
+}
+
 std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceField& field,
-                                   OccupancyGrid* grid) {
+                                   OccupancyGrid* grid, SceneTransform* transform) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, field, grid);
+  if (transform) *transform = read_scene(ar, path);
   try {
     torch::Tensor step;
     ar.read("step", step);

@@ -19,6 +19,7 @@
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/nerf_renderer.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
+#include "vc3d/rendering/nerf/scene_transform.h"
 
 namespace torch::optim {
 class Adam;  // <torch/optim/adam.h>, included by trainer.cpp only
@@ -117,7 +118,14 @@ class NerfTrainer {
   const torch::Tensor& background() const { return background_; }
   double learning_rate(std::int64_t step) const;
 
-  /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time).
+  /// The capture-to-field transform the training rays were moved by (capture_dataset.h); saved
+  /// with every checkpoint and weights file so that evaluation, rendering and meshing use the
+  /// same frame. The identity unless set.
+  void set_scene_transform(const SceneTransform& transform) { scene_ = transform; }
+  const SceneTransform& scene_transform() const { return scene_; }
+
+  /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time,
+  /// scene transform).
   void save_checkpoint(const std::filesystem::path& path) const;
   /// Writes only what rendering needs (field, grid, step) to `path` atomically: the shipped
   /// weights. load_field_checkpoint() reads it; load_checkpoint() does not (no optimiser).
@@ -126,7 +134,8 @@ class NerfTrainer {
   /// count stay as they are (e.g. to measure speed on a trained scene). Throws like
   /// load_field_checkpoint().
   void load_weights(const std::filesystem::path& path);
-  /// Restores a state written by save_checkpoint() with the same field architecture.
+  /// Restores a state written by save_checkpoint() with the same field architecture (the scene
+  /// transform included).
   /// Throws std::runtime_error naming the path when it is missing, corrupt or does not match.
   void load_checkpoint(const std::filesystem::path& path);
 
@@ -138,6 +147,7 @@ class NerfTrainer {
   torch::Tensor pixels_, origins_, directions_, background_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
   StepHooks hooks_;
+  SceneTransform scene_;
   std::int64_t step_ = 0;
   double elapsed_ = 0;
 };
@@ -145,13 +155,21 @@ class NerfTrainer {
 /// Writes the field, the occupancy grid (when given) and `steps` as a weights file readable by
 /// load_field_checkpoint() (what NerfTrainer::save_weights writes), atomically.
 void save_field_weights(const std::filesystem::path& path, RadianceField& field,
-                        const OccupancyGrid* grid, std::int64_t steps);
+                        const OccupancyGrid* grid, std::int64_t steps,
+                        const SceneTransform& transform = {});
 
 /// Loads the field (and, when `grid` is given, the occupancy grid) of a checkpoint written by
 /// NerfTrainer::save_checkpoint: for rendering and evaluation. Throws std::runtime_error naming
 /// the path when it is missing, not a vc3d-nerf checkpoint, or holds another architecture.
 /// Returns the checkpoint's step count.
+/// When `transform` is given it receives the checkpoint's scene transform: the identity for
+/// files written before transforms were saved (the shipped lego weights).
 std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceField& field,
-                                   OccupancyGrid* grid);
+                                   OccupancyGrid* grid, SceneTransform* transform = nullptr);
+
+/// The scene transform saved in a checkpoint or weights file (the identity when it has none).
+/// Throws vc3d::InputError naming the path when the file is not a vc3d-nerf checkpoint or its
+/// transform is malformed.
+SceneTransform checkpoint_scene_transform(const std::filesystem::path& path);
 
 }  // namespace vc3d::rendering::nerf
