@@ -27,6 +27,7 @@ vc3d_add_library(rendering
     src/nerf/inverse_cdf.cpp
     src/nerf/nerf_renderer.cpp
     src/nerf/blender_dataset.cpp
+    src/nerf/photo.cpp
     src/nerf/capture_dataset.cpp
     src/nerf/colmap_model.cpp
     src/nerf/scene_transform.cpp

@@ -7,11 +7,10 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "vc3d/common/input_error.h"
 #include "vc3d/rendering/rays.h"
+#include "photo.h"
 
 namespace vc3d::rendering::nerf {
 namespace fs = std::filesystem;
@@ -100,43 +99,21 @@ BlenderSplit load_blender_split(const fs::path& root, const std::string& split,
         }
       }
       const fs::path file = resolve_image(root, json_path, f["file_path"].get<std::string>());
-      cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-      if (raw.empty()) fail(file, "missing or unreadable image (" + where + " of " + json_path.string() + ")");
-      if (raw.channels() != 3 && raw.channels() != 4)
-        fail(file, "has " + std::to_string(raw.channels()) + " channels, expected RGB or RGBA");
-      if (raw.depth() != CV_8U && raw.depth() != CV_16U) fail(file, "expected an 8- or 16-bit image");
+      const cv::Mat rgb = detail::read_photo(file, options.background, where + " of " + json_path.string());
       if (src_w < 0) {
-        src_w = raw.cols;
-        src_h = raw.rows;
+        src_w = rgb.cols;
+        src_h = rgb.rows;
         const double want = double(options.width) / options.height, have = double(src_w) / src_h;
         if (std::abs(want - have) > 1e-3 * have)
           fail(file, "is " + std::to_string(src_w) + "x" + std::to_string(src_h) +
                          ", whose aspect ratio differs from the requested " +
                          std::to_string(options.width) + "x" + std::to_string(options.height));
-      } else if (raw.cols != src_w || raw.rows != src_h) {
-        fail(file, "is " + std::to_string(raw.cols) + "x" + std::to_string(raw.rows) +
+      } else if (rgb.cols != src_w || rgb.rows != src_h) {
+        fail(file, "is " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) +
                        ", expected " + std::to_string(src_w) + "x" + std::to_string(src_h) +
                        " like the split's first image");
       }
-      cv::Mat img;
-      raw.convertTo(img, CV_32F, raw.depth() == CV_8U ? 1.0 / 255.0 : 1.0 / 65535.0);
-      std::vector<cv::Mat> ch;
-      cv::split(img, ch);  // B, G, R(, A)
-      cv::Mat alpha = ch.size() == 4 ? ch[3] : cv::Mat(img.size(), CV_32F, cv::Scalar(1.0f));
-      std::vector<cv::Mat> rgb(3);
-      for (int c = 0; c < 3; ++c) {
-        const cv::Mat& src = ch[2 - c];
-        rgb[c] = src.mul(alpha) + (1.0f - alpha) * options.background[c];
-      }
-      cv::Mat merged, resized;
-      cv::merge(rgb, merged);
-      if (merged.cols != options.width || merged.rows != options.height) {
-        cv::resize(merged, resized, cv::Size(options.width, options.height), 0, 0, cv::INTER_AREA);
-      } else {
-        resized = merged;
-      }
-      images.push_back(torch::from_blob(resized.data, {options.height, options.width, 3},
-                                        torch::kFloat).clone().clamp(0, 1));
+      images.push_back(detail::photo_tensor(rgb, options.width, options.height));
       poses.push_back(pose);
       out.files.push_back(file);
     }

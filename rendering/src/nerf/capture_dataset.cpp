@@ -10,10 +10,10 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "vc3d/common/input_error.h"
+#include "photo.h"
 
 namespace vc3d::rendering::nerf {
 namespace fs = std::filesystem;
@@ -340,33 +340,6 @@ torch::Tensor blender_train_poses(const fs::path& root) {
 
 // ---- images -------------------------------------------------------------------------------
 
-// The image of `frame` as float32 RGB at its own size, RGBA composited on `background`.
-cv::Mat read_rgb(const Frame& frame, const std::array<float, 3>& background) {
-  std::error_code ec;
-  if (!fs::is_regular_file(frame.image, ec))
-    fail(frame.image, "missing or unreadable image (named by " + frame.source.string() + ")");
-  cv::Mat raw = cv::imread(frame.image.string(), cv::IMREAD_UNCHANGED);
-  if (raw.empty())
-    fail(frame.image, "missing or unreadable image (named by " + frame.source.string() + ")");
-  if (raw.channels() != 1 && raw.channels() != 3 && raw.channels() != 4)
-    fail(frame.image, "has " + std::to_string(raw.channels()) + " channels, expected grey, RGB or RGBA");
-  if (raw.depth() != CV_8U && raw.depth() != CV_16U) fail(frame.image, "expected an 8- or 16-bit image");
-  cv::Mat img;
-  raw.convertTo(img, CV_32F, raw.depth() == CV_8U ? 1.0 / 255.0 : 1.0 / 65535.0);
-  std::vector<cv::Mat> ch;
-  cv::split(img, ch);  // B, G, R(, A), or grey
-  if (ch.size() == 1) ch = {ch[0], ch[0], ch[0]};
-  const cv::Mat alpha = ch.size() == 4 ? ch[3] : cv::Mat();
-  std::vector<cv::Mat> rgb(3);
-  for (int c = 0; c < 3; ++c) {
-    const cv::Mat& src = ch[2 - c];
-    rgb[c] = alpha.empty() ? src : cv::Mat(src.mul(alpha) + (1.0f - alpha) * background[c]);
-  }
-  cv::Mat merged;
-  cv::merge(rgb, merged);
-  return merged;
-}
-
 // Fills the unknowns of a nerfstudio camera from the image size, and scales stated intrinsics
 // to the image actually read (a downscaled copy of the photographs).
 PixelCamera resolve_intrinsics(const Frame& frame, int image_w, int image_h) {
@@ -410,7 +383,7 @@ CaptureSplit load_frames(const Capture& capture, const std::vector<std::size_t>&
   std::vector<torch::Tensor> images, poses;
   for (std::size_t i : idx) {
     const Frame& f = capture.frames[i];
-    cv::Mat img = read_rgb(f, o.image.background);
+    cv::Mat img = detail::read_photo(f.image, o.image.background, "named by " + f.source.string());
     PixelCamera cam = resolve_intrinsics(f, img.cols, img.rows);
     const double want = double(o.image.width) / o.image.height, have = double(img.cols) / img.rows;
     if (std::abs(want - have) > kAspectTolerance * have)
@@ -420,9 +393,6 @@ CaptureSplit load_frames(const Capture& capture, const std::vector<std::size_t>&
                         " by more than 1%");
     if (cam.distorted()) img = undistort(img, cam, o.image.background);
     cam.k1 = cam.k2 = cam.k3 = cam.p1 = cam.p2 = 0;
-    cv::Mat resized = img;
-    if (img.cols != o.image.width || img.rows != o.image.height)
-      cv::resize(img, resized, cv::Size(o.image.width, o.image.height), 0, 0, cv::INTER_AREA);
     const double sx = double(o.image.width) / cam.width, sy = double(o.image.height) / cam.height;
     cam.fx *= sx;
     cam.cx *= sx;
@@ -430,9 +400,7 @@ CaptureSplit load_frames(const Capture& capture, const std::vector<std::size_t>&
     cam.cy *= sy;
     cam.width = o.image.width;
     cam.height = o.image.height;
-    images.push_back(torch::from_blob(resized.data, {o.image.height, o.image.width, 3}, torch::kFloat)
-                         .clone()
-                         .clamp(0, 1));
+    images.push_back(detail::photo_tensor(img, o.image.width, o.image.height));
     const torch::Tensor pose = poses_to_field_frame(f.c2w, transform).to(torch::kFloat);
     poses.push_back(pose);
     s.cameras.push_back(camera_from_pixels(pose, cam));
