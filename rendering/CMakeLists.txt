@@ -1,8 +1,8 @@
 # vc3d::rendering: cameras, rays, samplers, compositing, volume renderer, SDF scenes, image IO and
 # metrics, and NeRF (grid encoding op, fields, occupancy grid, packed ray marching, inverse-CDF
-# sampling, Blender dataset, training). libtorch is public (tensors cross the API); OpenCV (PNG),
-# giflib (GIF) and nlohmann_json (Blender transforms) stay private.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+# sampling, Blender, nerfstudio and COLMAP captures, training). libtorch is public (tensors cross
+# the API); OpenCV (PNG, undistortion), giflib (GIF) and nlohmann_json (transforms) stay private.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)  # calib3d: undistortion
 find_package(GIF REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
 
@@ -27,6 +27,10 @@ vc3d_add_library(rendering
     src/nerf/inverse_cdf.cpp
     src/nerf/nerf_renderer.cpp
     src/nerf/blender_dataset.cpp
+    src/nerf/photo.cpp
+    src/nerf/capture_dataset.cpp
+    src/nerf/colmap_model.cpp
+    src/nerf/scene_transform.cpp
     src/nerf/trainer.cpp
     src/nerf/training_loop.cpp
   PUBLIC vc3d::common torch
