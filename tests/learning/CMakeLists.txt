@@ -9,3 +9,20 @@ foreach(tool vc3d-cubes vc3d-points)
   endif()
 endforeach()
 vc3d_precompile_torch(vc3d_learning_tests)
+# Data parallelism: the data_parallel suite starts vc3d_data_parallel_worker ranks with the local
+# launcher; data_parallel_env.cmake starts them through the launch variables alone (as torchrun
+# does) and checks that a killed or stalled rank fails the other within the timeout.
+target_sources(vc3d_learning_tests PRIVATE data_parallel_test.cpp)
+add_test(NAME vc3d_learning_tests.data_parallel
+  COMMAND vc3d_learning_tests --run_test=data_parallel --log_level=warning)
+set_tests_properties(vc3d_learning_tests.data_parallel PROPERTIES TIMEOUT 120)
+add_executable(vc3d_data_parallel_worker data_parallel_worker.cpp)
+target_link_libraries(vc3d_data_parallel_worker PRIVATE vc3d::learning torch)
+vc3d_set_warnings(vc3d_data_parallel_worker)
+add_dependencies(vc3d_learning_tests vc3d_data_parallel_worker)
+if(VC3D_WITH_GLOO)
+  add_test(NAME vc3d_data_parallel_env
+    COMMAND ${CMAKE_COMMAND} -D WORKER=$<TARGET_FILE:vc3d_data_parallel_worker>
+      -D WORK=${CMAKE_CURRENT_BINARY_DIR}/data_parallel_env -P ${CMAKE_CURRENT_SOURCE_DIR}/data_parallel_env.cmake)
+  set_tests_properties(vc3d_data_parallel_env PROPERTIES TIMEOUT 120)
+endif()
