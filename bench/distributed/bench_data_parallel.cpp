@@ -1,0 +1,213 @@
+// Gradient all-reduce between data-parallel ranks on this machine (data_parallel.h), for the
+// parameter lists of the fast NeRF field (configs/nerf_lego_fast.yaml: grid table + tiny MLPs)
+// and of the points model (configs/points.yaml). Prints JSON on stdout.
+//
+//   vc3d-bench-data-parallel [--nproc N] [--steps S] [--threads T]   (ranks: [--bucket B --out F])
+//
+// Without launch variables it counts the parameters, measures which fraction of the grid table's
+// rows one training step's samples touch (the case for sparse updates), then starts itself on N
+// ranks (T threads each) with the local launcher, once per bucket size; each rank fills every
+// gradient with random values and times average_gradients() over S steps (after 3 warm-up
+// steps). Rank 0 writes the timings; the parent merges them into the JSON.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <ATen/Parallel.h>
+#include <nlohmann/json.hpp>
+#include <torch/types.h>
+#include <unistd.h>
+
+#include "config.h"
+#include "nerf_recipe.h"
+#include "vc3d/learning/data_parallel.h"
+#include "vc3d/learning/image_to_points.h"
+#include "vc3d/learning/local_launch.h"
+#include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/grid_encoding.h"
+
+namespace vl = vc3d::learning;
+namespace vn = vc3d::rendering::nerf;
+using json = nlohmann::json;
+
+namespace {
+
+vc3d::tools::Config config_file(const std::string& name) {
+  return vc3d::tools::Config::from_file(std::filesystem::path(VC3D_SOURCE_DIR_BENCH) / "configs" / name);
+}
+
+// configs/nerf_lego_fast.yaml's field.
+vn::GridFieldOptions lego_fast_field() {
+  vc3d::tools::Config config = config_file("nerf_lego_fast.yaml");
+  return vc3d::tools::nerf::read_recipe(config).field.grid;
+}
+
+// configs/points.yaml's model.
+vl::ImageToPointsOptions points_model() {
+  vc3d::tools::Config c = config_file("points.yaml");
+  vl::ImageToPointsOptions o;
+  o.image_size = c.get<int>("model.image_size", o.image_size);
+  o.channels = c.get<int>("model.channels", o.channels);
+  o.feature_dim = c.get<int>("model.feature_dim", o.feature_dim);
+  o.num_points = c.get<int>("model.num_points", o.num_points);
+  o.decoder = c.get<std::string>("model.decoder", o.decoder);
+  return o;
+}
+
+std::vector<torch::Tensor> model_parameters(const std::string& name) {
+  torch::manual_seed(0);
+  if (name == "nerf_grid_field") return vn::GridField(lego_fast_field()).parameters();
+  return vl::ImageToPoints(points_model())->parameters();
+}
+
+std::int64_t count(const std::vector<torch::Tensor>& params) {
+  std::int64_t n = 0;
+  for (const auto& p : params) n += p.numel();
+  return n;
+}
+
+// Fraction of the table's rows (per level and overall) with a non-zero gradient after encoding
+// `points` (N, 3) in [0, 1]^3.
+json touched_rows(const torch::Tensor& points, const vn::GridEncodingOptions& grid) {
+  const std::int64_t rows = vn::grid_encoding_rows(grid);
+  torch::Tensor table = (torch::rand({rows, grid.n_features}) * 2 - 1).mul_(1e-4).requires_grad_(true);
+  vn::grid_encode(points, table, grid).sum().backward();
+  const torch::Tensor hit = table.grad().abs().sum(1) > 0;
+  json levels = json::array();
+  for (const vn::GridLevel& l : vn::grid_levels(grid)) {
+    const double f = hit.narrow(0, l.offset, l.rows).to(torch::kDouble).mean().item<double>();
+    levels.push_back({{"resolution", l.resolution}, {"rows", l.rows}, {"hashed", l.hashed},
+                      {"touched_fraction", f}});
+  }
+  return {{"points", points.size(0)},
+          {"touched_fraction", hit.to(torch::kDouble).mean().item<double>()},
+          {"levels", levels}};
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// One rank: times average_gradients() for both models; rank 0 writes JSON to `out`.
+int run_rank(int steps, std::int64_t bucket, const std::string& out) {
+  vl::ProcessGroupOptions options;
+  options.timeout_seconds = 60;
+  options.bucket_bytes = bucket;
+  vl::ProcessGroup group = vl::ProcessGroup::from_environment(options);
+  json results = json::array();
+  for (const std::string model : {"nerf_grid_field", "points_model"}) {
+    std::vector<torch::Tensor> params = model_parameters(model);
+    for (auto& p : params) p.mutable_grad() = torch::randn_like(p);
+    std::vector<double> seconds;
+    vl::AllReduceStats last;
+    for (int s = 0; s < steps + 3; ++s) {
+      group.barrier();
+      last = group.average_gradients(params);
+      if (s >= 3) seconds.push_back(last.seconds);
+    }
+    double mean = 0;
+    for (double t : seconds) mean += t;
+    mean /= std::max<std::size_t>(1, seconds.size());
+    results.push_back({{"model", model},
+                       {"bucket_bytes", bucket},
+                       {"buckets_per_step", last.buckets},
+                       {"bytes_per_step", last.bytes},
+                       {"allreduce_ms_median", 1e3 * median(seconds)},
+                       {"allreduce_ms_mean", 1e3 * mean},
+                       {"payload_gbytes_per_s", last.bytes / std::max(1e-12, median(seconds)) / 1e9}});
+  }
+  if (group.is_root()) {
+    std::ofstream f(out);
+    f << json{{"world_size", group.world_size()}, {"threads_per_rank", at::get_num_threads()},
+              {"results", results}}.dump(2);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    int nproc = 2, steps = 30, threads = 1;
+    std::int64_t bucket = 25 << 20;
+    std::string out;
+    for (int i = 1; i + 1 < argc; i += 2) {
+      const std::string a = argv[i];
+      if (a == "--nproc") nproc = std::stoi(argv[i + 1]);
+      else if (a == "--steps") steps = std::stoi(argv[i + 1]);
+      else if (a == "--threads") threads = std::stoi(argv[i + 1]);
+      else if (a == "--bucket") bucket = std::stoll(argv[i + 1]);
+      else if (a == "--out") out = argv[i + 1];
+      else {
+        std::cerr << "vc3d-bench-data-parallel: unknown option " << a
+                  << "; expected --nproc, --steps, --threads\n";
+        return 2;
+      }
+    }
+    at::set_num_threads(threads);
+    if (vl::launched_as_rank()) return run_rank(steps, bucket, out);
+    json report;
+    report["benchmark"] = "data_parallel_allreduce";
+    report["backend"] = vl::distributed_backend_available() ? "c10d gloo (TCP, localhost)" : "none";
+    report["hardware_threads"] = std::thread::hardware_concurrency();
+    for (const std::string model : {"nerf_grid_field", "points_model"}) {
+      const auto params = model_parameters(model);
+      report["parameters"][model] = {{"tensors", params.size()}, {"floats", count(params)},
+                                     {"bytes", 4 * count(params)}};
+    }
+    const vn::GridFieldOptions field = lego_fast_field();
+    report["parameters"]["nerf_grid_field"]["table_floats"] =
+        vn::grid_encoding_rows(field.grid) * field.grid.n_features;
+    // One fast-recipe step: 2048 rays x about 5.5 samples per ray (docs/nerf.md) = 11,264
+    // samples; spread uniformly through the box (the most rows) and on a sphere (a surface, as
+    // the samples of a trained occupancy grid are).
+    torch::manual_seed(3);
+    const std::int64_t n = 11264;
+    const torch::Tensor uniform = torch::rand({n, 3});
+    torch::Tensor dirs = torch::randn({n, 3});
+    dirs = dirs / dirs.norm(2, 1, true);
+    const torch::Tensor shell = 0.5 + 0.3 * dirs;
+    report["sparse_updates"] = {{"samples_per_step", n},
+                                {"uniform_in_box", touched_rows(uniform, field.grid)},
+                                {"on_a_surface", touched_rows(shell, field.grid)}};
+    if (!vl::distributed_backend_available()) {
+      std::cout << report.dump(2) << std::endl;
+      return 0;
+    }
+    const auto dir = std::filesystem::temp_directory_path() /
+                     ("vc3d_bench_data_parallel_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    vl::LocalLaunchOptions launch;
+    launch.nproc = nproc;
+    launch.threads_per_rank = threads;
+    report["allreduce"] = json::array();
+    // PyTorch DDP's default bucket (the whole model in one all-reduce here) and 1 MiB buckets.
+    for (const std::int64_t b : {std::int64_t(25) << 20, std::int64_t(1) << 20}) {
+      const auto file = dir / ("rank0_" + std::to_string(b) + ".json");
+      const auto result = vl::launch_local_ranks(
+          {"--steps", std::to_string(steps), "--bucket", std::to_string(b), "--out", file.string()},
+          launch);
+      if (result.exit_code != 0) {
+        std::cerr << "vc3d-bench-data-parallel: " << result.message << "\n";
+        return 1;
+      }
+      std::ifstream in(file);
+      json ranks = json::parse(in);
+      ranks["steps_timed"] = steps;
+      report["allreduce"].push_back(ranks);
+    }
+    std::filesystem::remove_all(dir);
+    std::cout << report.dump(2) << std::endl;
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "vc3d-bench-data-parallel: " << e.what() << "\n";
+    return 1;
+  }
+}
