@@ -123,9 +123,18 @@ int run_rank(int steps, std::int64_t bucket, const std::string& out) {
                        {"allreduce_ms_mean", 1e3 * mean},
                        {"payload_gbytes_per_s", last.bytes / std::max(1e-12, median(seconds)) / 1e9}});
   }
+  // The per-step agreement on stopping (a signal, a time budget): one 4-byte all-reduce.
+  std::vector<double> flag_seconds;
+  for (int s = 0; s < steps + 3; ++s) {
+    group.barrier();
+    const auto t0 = std::chrono::steady_clock::now();
+    group.any(false);
+    if (s >= 3) flag_seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
   if (group.is_root()) {
     std::ofstream f(out);
     f << json{{"world_size", group.world_size()}, {"threads_per_rank", at::get_num_threads()},
+              {"stop_flag_allreduce_ms_median", 1e3 * median(flag_seconds)},
               {"results", results}}.dump(2);
   }
   return 0;
