@@ -1,6 +1,8 @@
 // The image encoder and the two point decoders.
 #include "vc3d/learning/image_to_points.h"
 
+#include "vc3d/learning/data_parallel.h"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -80,7 +82,16 @@ torch::Tensor ImageToPointsImpl::forward(const torch::Tensor& images) {
   const int S = options_.image_size, P = options_.num_points;
   TORCH_CHECK(images.dim() == 4 && images.size(1) == 3 && images.size(2) == S && images.size(3) == S,
               "images has shape ", images.sizes(), "; expected (B, 3, ", S, ", ", S, ")");
-  const torch::Tensor feature = encoder_->forward(images);
+  torch::Tensor feature;
+  if (group_ && group_->distributed() && is_training()) {
+    feature = images;
+    for (auto& layer : *encoder_) {
+      auto* bn = layer.ptr()->as<torch::nn::BatchNorm2dImpl>();
+      feature = bn ? sync_batch_norm(*group_, *bn, feature) : layer.forward(feature);
+    }
+  } else {
+    feature = encoder_->forward(images);
+  }
   const auto B = images.size(0);
   torch::Tensor points;
   if (fc_decoder_) {

@@ -65,7 +65,7 @@ vl::LocalLaunchOptions launch(int nproc) {
 // process on the whole batch (the worker's reference, trained in the same process).
 void check_against_one_process(int nproc, int batch, const std::filesystem::path& out) {
   const auto result = vl::launch_local_ranks(
-      {"train", "--models", "linear,bn", "--optimizers", "sgd,adam", "--batch",
+      {"train", "--models", "linear,bn,points", "--optimizers", "sgd,adam", "--batch",
        std::to_string(batch), "--out", out.string()},
       launch(nproc));
   BOOST_TEST_REQUIRE(result.exit_code == 0, result.message);
@@ -78,9 +78,10 @@ void check_against_one_process(int nproc, int batch, const std::filesystem::path
     ++runs;
     BOOST_TEST(worst <= kWorldRtol, model << "/" << optimizer << " on " << nproc << " ranks, batch "
                                           << batch << ": worst difference " << worst);
-    BOOST_TEST(bytes == (model == "linear" ? 4 * 21 : 4 * (54 + 6 + 147)));
+    if (model == "linear") BOOST_TEST(bytes == 4 * 21);
+    if (model == "bn") BOOST_TEST(bytes == 4 * (54 + 6 + 147));
   }
-  BOOST_TEST(runs == 4);
+  BOOST_TEST(runs == 6);
 }
 
 }  // namespace
@@ -226,8 +227,9 @@ BOOST_AUTO_TEST_CASE(launcher_sets_the_torchrun_variables_and_splits_the_cores) 
   std::filesystem::remove_all(dir);
 }
 
-// Linear models and a convolution + sync_batch_norm, SGD with momentum and Adam, 15 steps: the
-// ranks' parameters (and running statistics) equal one process's on the whole batch.
+// Linear models, a convolution + sync_batch_norm (15 steps) and ImageToPoints with its batch
+// norms synchronised (5 steps), SGD with momentum and Adam: the ranks' parameters and running
+// statistics equal one process's on the whole batch.
 BOOST_AUTO_TEST_CASE(two_and_three_ranks_match_one_process) {
   if (!vl::distributed_backend_available()) {
     BOOST_TEST_MESSAGE("built without c10d Gloo: skipped");

@@ -2,7 +2,7 @@
 // small models on its share of a global batch and compares them with one process trained on the
 // whole batch, or reports its launch environment.
 //
-//   vc3d_data_parallel_worker train [--models linear,bn] [--optimizers sgd,adam] [--steps K]
+//   vc3d_data_parallel_worker train [--models linear,bn,points] [--optimizers sgd,adam] [--steps K]
 //       [--batch B] [--timeout S] [--rtol R] [--out FILE]
 //       [--fail-rank R --fail-step S --fail-mode exit|kill|stall [--stall S]]
 //       [--mismatch 1]   (rank 1 broadcasts one tensor more than the others)
@@ -15,10 +15,13 @@
 // initialises from seed 100 + r and rank 0's weights are broadcast, so the run should equal one
 // process (seed 100) on the whole batch, which every rank also trains (a world of one) as the
 // reference. "linear": Linear(6, 3) on x (B, 6). "bn": x (B, 2, 4, 4) through a 3x3 convolution,
-// sync_batch_norm, ReLU and Linear(48, 3); its running statistics are compared too.
+// sync_batch_norm, ReLU and Linear(48, 3); its running statistics are compared too. "points":
+// a small ImageToPoints (16 px images, 64 points; batch norms through its process group) on random
+// images against fixed random clouds, Chamfer loss, learning rate 1e-3, at most 5 steps.
 // Rank 0 writes one line per run to --out: "<model> <optimizer> <worst difference relative to the
 // largest reference value> <bytes all-reduced per step>"; any rank exits 1 when its parameters
 // differ from rank 0's, or when the difference exceeds --rtol (when given).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -42,7 +45,9 @@
 #include <torch/types.h>
 #include <torch/utils.h>
 
+#include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/data_parallel.h"
+#include "vc3d/learning/image_to_points.h"
 
 namespace vl = vc3d::learning;
 
@@ -103,26 +108,36 @@ struct Run {
 Run train_one(vl::ProcessGroup& group, const std::string& model, const std::string& optimizer_name,
               int steps, std::int64_t batch, const Failure& failure) {
   const int rank = group.rank(), world = group.world_size();
-  const bool bn_model = model == "bn";
+  const bool bn_model = model == "bn", points_model = model == "points";
   const std::int64_t in = bn_model ? 32 : 6;
   torch::manual_seed(100 + rank);
   torch::nn::Linear linear(in, 3);
   auto bn_net = std::make_shared<BnNet>();
-  std::vector<torch::Tensor> params = bn_model ? bn_net->parameters() : linear->parameters();
-  std::vector<torch::Tensor> buffers = bn_model ? bn_net->buffers() : std::vector<torch::Tensor>{};
+  vl::ImageToPoints points(vl::ImageToPointsOptions{16, 4, 16, 64, "fc"});
+  points->set_process_group(&group);
+  torch::nn::Module& net = bn_model ? static_cast<torch::nn::Module&>(*bn_net)
+                           : points_model ? static_cast<torch::nn::Module&>(*points)
+                                          : static_cast<torch::nn::Module&>(*linear);
+  std::vector<torch::Tensor> params = net.parameters();
+  std::vector<torch::Tensor> buffers = net.buffers();
   group.broadcast(params, 0);
   group.broadcast(buffers, 0);
+  const double lr = points_model ? 1e-3 : optimizer_name == "sgd" ? 0.1 : 0.05;
   std::unique_ptr<torch::optim::Optimizer> optimizer;
   if (optimizer_name == "sgd") {
-    optimizer = std::make_unique<torch::optim::SGD>(params, torch::optim::SGDOptions(0.1).momentum(0.9));
+    optimizer = std::make_unique<torch::optim::SGD>(params, torch::optim::SGDOptions(lr).momentum(0.9));
   } else {
-    optimizer = std::make_unique<torch::optim::Adam>(params, torch::optim::AdamOptions(0.05));
+    optimizer = std::make_unique<torch::optim::Adam>(params, torch::optim::AdamOptions(lr));
   }
   torch::manual_seed(7);
   const torch::Tensor a = torch::randn({in, 3});
+  const torch::Tensor shapes = 0.3 * torch::randn({batch, 64, 3});
   const vl::BatchShare share = vl::batch_share(batch, rank, world);
   Run run;
-  for (int step = 0; step < steps; ++step) {
+  // Adam turns float rounding in near-zero gradients into steps of the learning rate; the
+  // points model is compared after at most 5 steps, where that stays below 1e-5.
+  const int model_steps = points_model ? std::min(steps, 5) : steps;
+  for (int step = 0; step < model_steps; ++step) {
     if (rank == failure.rank && step == failure.step) {
       if (failure.mode == "kill") std::raise(SIGKILL);
       if (failure.mode == "stall") {
@@ -132,14 +147,20 @@ Run train_one(vl::ProcessGroup& group, const std::string& model, const std::stri
       std::_Exit(3);
     }
     torch::manual_seed(1000 + step);
-    const torch::Tensor x = torch::randn({batch, in});
-    const torch::Tensor y = x.mm(a) + 0.1 * torch::randn({batch, 3});
     optimizer->zero_grad();
-    const torch::Tensor xs = x.narrow(0, share.begin, share.count);
-    const torch::Tensor pred = bn_model ? bn_net->forward(xs, group) : linear->forward(xs);
-    const torch::Tensor loss =
-        torch::nn::functional::mse_loss(pred, y.narrow(0, share.begin, share.count)) *
-        share.loss_scale;
+    torch::Tensor loss;
+    if (points_model) {
+      const torch::Tensor images = torch::rand({batch, 3, 16, 16});
+      const torch::Tensor pred = points->forward(images.narrow(0, share.begin, share.count));
+      loss = vl::chamfer_distance(pred, shapes.narrow(0, share.begin, share.count)).mean();
+    } else {
+      const torch::Tensor x = torch::randn({batch, in});
+      const torch::Tensor y = x.mm(a) + 0.1 * torch::randn({batch, 3});
+      const torch::Tensor xs = x.narrow(0, share.begin, share.count);
+      const torch::Tensor pred = bn_model ? bn_net->forward(xs, group) : linear->forward(xs);
+      loss = torch::nn::functional::mse_loss(pred, y.narrow(0, share.begin, share.count));
+    }
+    loss = loss * share.loss_scale;
     loss.backward();
     run.bytes = group.average_gradients(params).bytes;
     optimizer->step();

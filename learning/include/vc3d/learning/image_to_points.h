@@ -10,6 +10,8 @@
 
 namespace vc3d::learning {
 
+class ProcessGroup;  // vc3d/learning/data_parallel.h
+
 /// Architecture of ImageToPoints; validated by the constructor.
 struct ImageToPointsOptions {
   int image_size = 64;       // input side S (multiple of 16): 4 stride-2 conv blocks to S/16
@@ -31,9 +33,15 @@ class ImageToPointsImpl : public torch::nn::Module {
   /// Sets the output offset (3,) (e.g. the mean centroid of the training clouds).
   void set_center(const torch::Tensor& center);
   const ImageToPointsOptions& options() const { return options_; }
+  /// Data-parallel training: while `group` is set (and spans more than one rank) the encoder's
+  /// batch norms use the statistics of the global batch (sync_batch_norm), so N ranks train as
+  /// one process on the whole batch. nullptr (the default): per-process batch statistics. The
+  /// group must outlive the forward calls; it is not saved with the weights.
+  void set_process_group(ProcessGroup* group) { group_ = group; }
 
  private:
   ImageToPointsOptions options_;
+  ProcessGroup* group_ = nullptr;
   torch::nn::Sequential encoder_{nullptr};
   torch::nn::Sequential fc_decoder_{nullptr};
   torch::nn::Sequential fold_decoder_{nullptr};
