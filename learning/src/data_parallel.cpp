@@ -50,6 +50,7 @@ long long parse_integer(const std::string& name, const std::string& text, long l
   return value;
 }
 
+#ifdef VC3D_WITH_GLOO
 // The first line of an exception's message (c10::Error appends a backtrace).
 std::string first_line(const std::exception& e) {
   const auto* c10_error = dynamic_cast<const c10::Error*>(&e);
@@ -57,6 +58,7 @@ std::string first_line(const std::exception& e) {
   const auto end = text.find('\n');
   return end == std::string::npos ? text : text.substr(0, end);
 }
+#endif
 
 std::string seconds_text(double seconds) {
   std::ostringstream s;
