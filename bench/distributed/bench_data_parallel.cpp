@@ -2,13 +2,16 @@
 // parameter lists of the fast NeRF field (configs/nerf_lego_fast.yaml: grid table + tiny MLPs)
 // and of the points model (configs/points.yaml). Prints JSON on stdout.
 //
-//   vc3d-bench-data-parallel [--nproc N] [--steps S] [--threads T]   (ranks: [--bucket B --out F])
+//   vc3d-bench-data-parallel [--nproc N] [--steps S] [--points-steps P] [--threads T]
+//   (ranks: --mode allreduce|points, --bucket B, --out F)
 //
 // Without launch variables it counts the parameters, measures which fraction of the grid table's
 // rows one training step's samples touch (the case for sparse updates), then starts itself on N
 // ranks (T threads each) with the local launcher, once per bucket size; each rank fills every
 // gradient with random values and times average_gradients() over S steps (after 3 warm-up
-// steps). Rank 0 writes the timings; the parent merges them into the JSON.
+// steps). Rank 0 writes the timings; the parent merges them into the JSON. Then the points
+// recipe's training step (P timed steps) at 1 rank x 1 thread, 2 ranks x 1 thread and 1 rank x 2
+// threads: samples/s and scaling efficiency = 2-rank samples/s / (2 x 1-rank 1-thread samples/s).
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -21,11 +24,13 @@
 
 #include <ATen/Parallel.h>
 #include <nlohmann/json.hpp>
+#include <torch/optim/adam.h>
 #include <torch/types.h>
 #include <unistd.h>
 
 #include "config.h"
 #include "nerf_recipe.h"
+#include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/data_parallel.h"
 #include "vc3d/learning/image_to_points.h"
 #include "vc3d/learning/local_launch.h"
@@ -90,6 +95,14 @@ json touched_rows(const torch::Tensor& points, const vn::GridEncodingOptions& gr
           {"levels", levels}};
 }
 
+// The 1-minute load average (other jobs on the machine make the timings noisy).
+double load_average() {
+  std::ifstream in("/proc/loadavg");
+  double load = -1;
+  in >> load;
+  return load;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -140,13 +153,69 @@ int run_rank(int steps, std::int64_t bucket, const std::string& out) {
   return 0;
 }
 
+// One rank of a points training throughput run: the points recipe's model and global batch (32
+// views of 64 px, 1024-point target clouds), random data, Chamfer loss, Adam; the batch norms over
+// the global batch. Rank 0 writes steps/s, samples/s and the all-reduce share to `out`.
+int run_points_rank(int steps, const std::string& out) {
+  vl::ProcessGroupOptions options;
+  options.timeout_seconds = 120;
+  vl::ProcessGroup group = vl::ProcessGroup::from_environment(options);
+  torch::manual_seed(0);
+  vl::ImageToPoints model(points_model());
+  model->set_process_group(&group);
+  model->train();
+  std::vector<torch::Tensor> params = model->parameters();
+  std::vector<torch::Tensor> state = params;
+  for (const auto& b : model->buffers()) state.push_back(b);
+  group.broadcast(state, 0);
+  torch::optim::Adam optimizer(params, torch::optim::AdamOptions(1e-3));
+  const int global = 32;
+  const vl::BatchShare share = vl::batch_share(global, group.rank(), group.world_size());
+  const int side = model->options().image_size;
+  const torch::Tensor images = torch::rand({global, 3, side, side}).narrow(0, share.begin, share.count);
+  const torch::Tensor targets = (0.3 * torch::randn({global, 1024, 3})).narrow(0, share.begin, share.count);
+  double allreduce = 0;
+  std::int64_t bytes = 0;
+  std::chrono::steady_clock::time_point start;
+  for (int s = 0; s < steps + 2; ++s) {
+    if (s == 2) {
+      group.barrier();
+      start = std::chrono::steady_clock::now();
+      allreduce = 0;
+    }
+    optimizer.zero_grad();
+    const torch::Tensor loss = vl::chamfer_distance(model->forward(images), targets).mean() * share.loss_scale;
+    loss.backward();
+    const vl::AllReduceStats st = group.average_gradients(params);
+    allreduce += st.seconds;
+    bytes = st.bytes;
+    optimizer.step();
+  }
+  group.barrier();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (group.is_root()) {
+    std::ofstream f(out);
+    f << json{{"ranks", group.world_size()},
+              {"threads_per_rank", at::get_num_threads()},
+              {"global_batch", global},
+              {"steps_timed", steps},
+              {"seconds", seconds},
+              {"steps_per_s", steps / seconds},
+              {"samples_per_s", steps * global / seconds},
+              {"allreduce_ms_per_step", 1e3 * allreduce / steps},
+              {"bytes_per_step", bytes}}.dump(2);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     int nproc = 2, steps = 30, threads = 1;
     std::int64_t bucket = 25 << 20;
-    std::string out;
+    std::string out, mode = "allreduce";
+    int points_steps = 10;
     for (int i = 1; i + 1 < argc; i += 2) {
       const std::string a = argv[i];
       if (a == "--nproc") nproc = std::stoi(argv[i + 1]);
@@ -154,6 +223,8 @@ int main(int argc, char** argv) {
       else if (a == "--threads") threads = std::stoi(argv[i + 1]);
       else if (a == "--bucket") bucket = std::stoll(argv[i + 1]);
       else if (a == "--out") out = argv[i + 1];
+      else if (a == "--mode") mode = argv[i + 1];
+      else if (a == "--points-steps") points_steps = std::stoi(argv[i + 1]);
       else {
         std::cerr << "vc3d-bench-data-parallel: unknown option " << a
                   << "; expected --nproc, --steps, --threads\n";
@@ -161,11 +232,14 @@ int main(int argc, char** argv) {
       }
     }
     at::set_num_threads(threads);
-    if (vl::launched_as_rank()) return run_rank(steps, bucket, out);
+    if (vl::launched_as_rank()) {
+      return mode == "points" ? run_points_rank(points_steps, out) : run_rank(steps, bucket, out);
+    }
     json report;
     report["benchmark"] = "data_parallel_allreduce";
     report["backend"] = vl::distributed_backend_available() ? "c10d gloo (TCP, localhost)" : "none";
     report["hardware_threads"] = std::thread::hardware_concurrency();
+    report["load_average_at_start"] = load_average();
     for (const std::string model : {"nerf_grid_field", "points_model"}) {
       const auto params = model_parameters(model);
       report["parameters"][model] = {{"tensors", params.size()}, {"floats", count(params)},
@@ -212,7 +286,29 @@ int main(int argc, char** argv) {
       ranks["steps_timed"] = steps;
       report["allreduce"].push_back(ranks);
     }
+    // Training throughput: 1 rank x 1 thread, 2 ranks x 1 thread, 1 rank x 2 threads.
+    report["points_training"] = json::array();
+    double one_by_one = 0;
+    for (const auto& [ranks, per_rank] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {1, 2}}) {
+      vl::LocalLaunchOptions l;
+      l.nproc = ranks;
+      l.threads_per_rank = per_rank;
+      const auto file = dir / ("points_" + std::to_string(ranks) + "x" + std::to_string(per_rank) + ".json");
+      const auto result = vl::launch_local_ranks(
+          {"--mode", "points", "--points-steps", std::to_string(points_steps), "--out", file.string()}, l);
+      if (result.exit_code != 0) {
+        std::cerr << "vc3d-bench-data-parallel: " << result.message << "\n";
+        return 1;
+      }
+      std::ifstream in(file);
+      json run = json::parse(in);
+      const double rate = run["samples_per_s"].get<double>();
+      if (ranks == 1 && per_rank == 1) one_by_one = rate;
+      if (ranks == 2) run["scaling_efficiency"] = rate / (2 * one_by_one);
+      report["points_training"].push_back(run);
+    }
     std::filesystem::remove_all(dir);
+    report["load_average_at_end"] = load_average();
     std::cout << report.dump(2) << std::endl;
     return 0;
   } catch (const std::exception& e) {
