@@ -7,6 +7,10 @@ include(CGAL_Eigen3_support)
 find_package(nanoflann REQUIRED)
 set(VC3D_GEOMETRY_SOURCES
   src/ply_io.cpp
+  src/pcd_io.cpp
+  src/text_io.cpp
+  src/point_io.cpp
+  src/vertex_normals.cpp
   src/grid.cpp
   src/point_bins.cpp
   src/offset_constraints.cpp
@@ -26,3 +30,5 @@ vc3d_add_library(geometry
     CGAL::Eigen3_support)
 target_include_directories(vc3d_geometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(vc3d_geometry PRIVATE ${PCL_DEFINITIONS})
+# The shared nanoflann wrapper (vc3d/detail/kd_tree.h), private to the libraries.
+target_include_directories(vc3d_geometry PRIVATE ${PROJECT_SOURCE_DIR}/common/private)

@@ -36,7 +36,5 @@ endif()
 
 # One folder of tools per subsystem.
 foreach(subsystem rendering nerf learning geometry report)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${subsystem}/CMakeLists.txt)
-    add_subdirectory(${subsystem})
-  endif()
+  add_subdirectory(${subsystem})
 endforeach()

@@ -61,7 +61,7 @@ vl::ImageToPointsOptions points_model() {
   o.channels = c.get<int>("model.channels", o.channels);
   o.feature_dim = c.get<int>("model.feature_dim", o.feature_dim);
   o.num_points = c.get<int>("model.num_points", o.num_points);
-  o.decoder = c.get<std::string>("model.decoder", o.decoder);
+  o.decoder = vl::parse_point_decoder(c.get<std::string>("model.decoder", vl::to_string(o.decoder)));
   return o;
 }
 

@@ -113,7 +113,7 @@ Run train_one(vl::ProcessGroup& group, const std::string& model, const std::stri
   torch::manual_seed(100 + rank);
   torch::nn::Linear linear(in, 3);
   auto bn_net = std::make_shared<BnNet>();
-  vl::ImageToPoints points(vl::ImageToPointsOptions{16, 4, 16, 64, "fc"});
+  vl::ImageToPoints points(vl::ImageToPointsOptions{16, 4, 16, 64, vl::PointDecoder::fc});
   points->set_process_group(&group);
   torch::nn::Module& net = bn_model ? static_cast<torch::nn::Module&>(*bn_net)
                            : points_model ? static_cast<torch::nn::Module&>(*points)
