@@ -28,11 +28,9 @@ function(vc3d_add_tool name)
 endfunction()
 
 # The training tools' data-parallel options and local launcher (common/data_parallel_tool.h).
-if(TARGET vc3d_learning)
-  add_library(vc3d_data_parallel_tool STATIC common/data_parallel_tool.cpp)
-  target_link_libraries(vc3d_data_parallel_tool PUBLIC vc3d_tool_support vc3d::learning)
-  vc3d_set_warnings(vc3d_data_parallel_tool)
-endif()
+add_library(vc3d_data_parallel_tool STATIC common/data_parallel_tool.cpp)
+target_link_libraries(vc3d_data_parallel_tool PUBLIC vc3d_tool_support vc3d::learning)
+vc3d_set_warnings(vc3d_data_parallel_tool)
 
 # One folder of tools per subsystem.
 foreach(subsystem rendering nerf learning geometry report)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <iomanip>
 #include <optional>
@@ -17,7 +18,6 @@
 #include <torch/serialize.h>
 #include <torch/utils.h>
 
-#include <ATen/CPUGeneratorImpl.h>
 
 #include "check.h"
 #include "vc3d/common/atomic_file.h"
@@ -56,16 +56,8 @@ void validate(const ParallelHooks& h, const TrainOptions& o) {
   using detail::require;
   require(h.world_size >= 1, "parallel.world_size", h.world_size, ">= 1");
   require(h.rank >= 0 && h.rank < h.world_size, "parallel.rank", h.rank, "0..world_size - 1");
-  require(h.world_size == 1 || o.batch_size >= 2 * h.world_size, "train.batch_size", o.batch_size,
-          ">= 2 x world_size (" + std::to_string(h.world_size) + " processes; BatchNorm needs 2 views each)");
-}
-
-// splitmix64's finaliser: a well-mixed 64-bit value of x.
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
+  require(h.world_size == 1 || o.batch_size >= h.world_size, "train.batch_size", o.batch_size,
+          ">= world_size (" + std::to_string(h.world_size) + " processes; at least one view each)");
 }
 
 nlohmann::json to_json(const EvalMetrics& m) {
@@ -248,20 +240,6 @@ PointsLoss parse_points_loss(const std::string& name) {
   throw std::invalid_argument("loss is '" + name + "'; expected chamfer or hausdorff");
 }
 
-torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64_t seed, std::int64_t step, int rank,
-                             int world_size) {
-  using detail::require;
-  require(world_size >= 1 && rank >= 0 && rank < world_size, "parallel.rank", rank,
-          "0..world_size - 1 with world_size >= 1");
-  const std::int64_t share = batch_size / world_size + (rank < batch_size % world_size ? 1 : 0);
-  require(share >= 1 && share <= num_views, "the batch share of rank " + std::to_string(rank), share,
-          "1.." + std::to_string(num_views) + " views (batch_size " + std::to_string(batch_size) + " over " +
-              std::to_string(world_size) + " processes)");
-  at::Generator generator = at::make_generator<at::CPUGeneratorImpl>(
-      mix(seed ^ mix(static_cast<std::uint64_t>(step) ^ mix(static_cast<std::uint64_t>(rank)))));
-  return torch::randperm(num_views, generator, torch::kLong).slice(0, 0, share);
-}
-
 EvalMetrics evaluate_predictions(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& clean,
                                  PointsLoss loss, double fscore_threshold) {
   torch::NoGradGuard no_grad;
@@ -313,10 +291,15 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
     for (const auto& b : model->buffers()) tensors.push_back(b);
     parallel.synchronize(tensors);
   }
-  const std::int64_t steps_per_epoch = (K - 2) / o.batch_size + 1;  // positions i with i + 1 < K
   // A signal stops the loop after its step (only when there is somewhere to save the state).
+  // With several processes every one waits for the common decision (ParallelHooks::any).
   std::optional<vc3d::InterruptibleScope> interruptible;
-  if (checkpoints) interruptible.emplace();
+  if (checkpoints || parallel.world_size > 1) interruptible.emplace();
+  auto stop_requested = [&] {
+    const bool stop = vc3d::interrupt_requested();
+    return parallel.any ? parallel.any(stop) : stop;
+  };
+  model->set_process_group(parallel.world_size > 1 ? parallel.group : nullptr);
   model->train();
   for (; st.epoch <= o.epochs; ++st.epoch) {
     const int epoch = st.epoch;
@@ -333,27 +316,35 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
       st.steps = 0;
     }
     for (int64_t& i = st.next; i + 1 < K;) {  // a last batch of 1 is skipped (BatchNorm)
-      const torch::Tensor idx =
-          parallel.world_size == 1
-              ? st.order.slice(0, i, std::min<int64_t>(K, i + o.batch_size))
-              : parallel_batch(K, o.batch_size, o.seed, (epoch - 1) * steps_per_epoch + st.steps, parallel.rank,
-                               parallel.world_size);
+      // The batch one process trains; this process's share of it.
+      torch::Tensor idx = st.order.slice(0, i, std::min<int64_t>(K, i + o.batch_size));
+      double loss_scale = 1;
+      if (parallel.world_size > 1) {
+        if (idx.size(0) < parallel.world_size) {
+          i += o.batch_size;
+          continue;
+        }
+        const BatchShare share = batch_share(idx.size(0), parallel.rank, parallel.world_size);
+        idx = idx.narrow(0, share.begin, share.count);
+        loss_scale = share.loss_scale;
+      }
       const torch::Tensor images = train.images.index_select(0, idx);
       const torch::Tensor target = train.points.index_select(0, idx);
       torch::Tensor pred = model->forward(images);
       pred.retain_grad();
-      const torch::Tensor loss = loss_of(o.loss, pred, target).mean();
+      const torch::Tensor share_loss = loss_of(o.loss, pred, target).mean();
+      const torch::Tensor loss = loss_scale == 1 ? share_loss : share_loss * loss_scale;
       optimizer.zero_grad();
       loss.backward();
       if (parallel.after_backward) parallel.after_backward(parameters);
       optimizer.step();
-      st.loss_sum += loss.item<double>();
+      st.loss_sum += share_loss.item<double>();
       st.frac_sum += (pred.grad().abs().sum(-1) > 0).to(torch::kDouble).mean().item<double>();
       ++st.steps;
       i += o.batch_size;
-      if (checkpoints && vc3d::interrupt_requested()) {
-        save_state(checkpoint.path, model, optimizer, o, st);
-        throw vc3d::Interrupted(vc3d::interrupt_signal(),
+      if ((checkpoints || parallel.world_size > 1) && stop_requested()) {
+        if (checkpoints) save_state(checkpoint.path, model, optimizer, o, st);
+        throw vc3d::Interrupted(vc3d::interrupt_signal() ? vc3d::interrupt_signal() : SIGTERM,
                                 "interrupted at epoch " + std::to_string(epoch) + ", step " +
                                     std::to_string(st.steps) + "; checkpoint saved to " +
                                     checkpoint.path.string());
@@ -380,14 +371,14 @@ std::vector<EpochRecord> train_image_to_points(ImageToPoints& model, const CubeS
       save_state(checkpoint.path, model, optimizer, o, next);
     }
     if (on_epoch) on_epoch(rec);
-    if (checkpoints && vc3d::interrupt_requested() && epoch < o.epochs) {
+    if ((checkpoints || parallel.world_size > 1) && stop_requested() && epoch < o.epochs) {
       LoopState next = st;
       next.epoch = epoch + 1;
       next.next = 0;
       next.loss_sum = next.frac_sum = 0;
       next.steps = 0;
-      save_state(checkpoint.path, model, optimizer, o, next);
-      throw vc3d::Interrupted(vc3d::interrupt_signal(), "interrupted after epoch " + std::to_string(epoch) +
+      if (checkpoints) save_state(checkpoint.path, model, optimizer, o, next);
+      throw vc3d::Interrupted(vc3d::interrupt_signal() ? vc3d::interrupt_signal() : SIGTERM, "interrupted after epoch " + std::to_string(epoch) +
                                                             "; checkpoint saved to " + checkpoint.path.string());
     }
   }

@@ -26,3 +26,12 @@ if(VC3D_WITH_GLOO)
       -D WORK=${CMAKE_CURRENT_BINARY_DIR}/data_parallel_env -P ${CMAKE_CURRENT_SOURCE_DIR}/data_parallel_env.cmake)
   set_tests_properties(vc3d_data_parallel_env PROPERTIES TIMEOUT 120)
 endif()
+# The training tools data-parallel (data_parallel_tools.cmake): 2 ranks against 1 for vc3d-points
+# and vc3d-nerf, a 2-rank NeRF run resumed with 1 and 2 ranks, a killed rank. Needs lego_400.
+if(VC3D_WITH_GLOO AND EXISTS ${VC3D_SHARED_DATA_DIR}/lego_400/transforms_train.json)
+  add_test(NAME vc3d_data_parallel_tools
+    COMMAND ${CMAKE_COMMAND} -D BIN=${PROJECT_BINARY_DIR}/bin -D SOURCE=${PROJECT_SOURCE_DIR}
+      -D LEGO=${VC3D_SHARED_DATA_DIR}/lego_400 -D WORK=${CMAKE_CURRENT_BINARY_DIR}/data_parallel_tools
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/data_parallel_tools.cmake)
+  set_tests_properties(vc3d_data_parallel_tools PROPERTIES TIMEOUT 600)
+endif()

@@ -8,6 +8,10 @@
 //       [--mismatch 1]   (rank 1 broadcasts one tensor more than the others)
 //   vc3d_data_parallel_worker report --out PREFIX [--threads N]   (writes PREFIX.<rank>)
 //   vc3d_data_parallel_worker wait --out PREFIX                   (PREFIX.<rank>, then sleeps)
+//   vc3d_data_parallel_worker compare A.pt B.pt RTOL [SKIP]  (torch archives, e.g. two checkpoints:
+//       exit 0 when |a - b| / |b| <= RTOL for every floating tensor (norms over the tensor) and
+//       every other tensor is equal; keys starting with SKIP are left out; also prints the worst
+//       element difference relative to its tensor's largest value)
 //
 // The training, for each model and optimiser: y = x A + noise, the global batch of step s drawn
 // from seed 1000 + s, the same on every rank; rank r trains on its batch_share() of it with the
@@ -42,6 +46,7 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/optim/adam.h>
 #include <torch/optim/sgd.h>
+#include <torch/serialize/input-archive.h>
 #include <torch/types.h>
 #include <torch/utils.h>
 
@@ -251,6 +256,57 @@ int train(const std::map<std::string, std::string>& flags) {
   }
 }
 
+// Every tensor of a torch archive, by dotted key (nested archives flattened).
+void collect(torch::serialize::InputArchive& archive, const std::string& prefix,
+             std::map<std::string, torch::Tensor>& out) {
+  for (const std::string& key : archive.keys()) {
+    torch::Tensor t;
+    if (archive.try_read(key, t)) {
+      out[prefix + key] = t;
+      continue;
+    }
+    torch::serialize::InputArchive sub;
+    if (archive.try_read(key, sub)) collect(sub, prefix + key + ".", out);
+  }
+}
+
+int compare_archives(const std::string& a, const std::string& b, double rtol, const std::string& skip) {
+  std::map<std::string, torch::Tensor> x, y;
+  torch::serialize::InputArchive ax, ay;
+  ax.load_from(a);
+  ay.load_from(b);
+  collect(ax, "", x);
+  collect(ay, "", y);
+  double worst = 0, worst_norm = 0;
+  std::string where;
+  bool ok = !y.empty();
+  for (const auto& [key, e] : y) {
+    if (!skip.empty() && key.rfind(skip, 0) == 0) continue;
+    const auto it = x.find(key);
+    if (it == x.end() || it->second.sizes() != e.sizes()) {
+      std::cerr << "compare: " << key << " missing or of another shape in " << a << "\n";
+      ok = false;
+      continue;
+    }
+    if (e.is_floating_point()) {
+      const torch::Tensor d = it->second.to(torch::kDouble) - e.to(torch::kDouble);
+      const double scale = e.numel() ? e.abs().max().item<double>() : 0;
+      const double diff = e.numel() ? d.abs().max().item<double>() : 0;
+      const double rel = diff / std::max(scale, 1e-30);
+      if (rel > worst) worst = rel, where = key;
+      const double norm = e.numel() ? d.norm().item<double>() / std::max(e.to(torch::kDouble).norm().item<double>(), 1e-30) : 0;
+      worst_norm = std::max(worst_norm, norm);
+    } else if (!it->second.equal(e)) {
+      std::cerr << "compare: " << key << " differs\n";
+      ok = false;
+    }
+  }
+  std::cerr << "compare: " << y.size() << " tensors; worst difference " << worst
+            << " of the largest value, in " << (where.empty() ? "-" : where)
+            << "; worst |a - b| / |b| of a tensor " << worst_norm << "\n";
+  return ok && worst_norm <= rtol ? 0 : 1;
+}
+
 // Writes PREFIX.<rank>: RANK WORLD_SIZE LOCAL_RANK MASTER_ADDR MASTER_PORT OMP_NUM_THREADS threads.
 void report(const std::map<std::string, std::string>& flags) {
   const vl::LaunchEnv env = vl::launch_env_from_environment();
@@ -265,6 +321,8 @@ void report(const std::map<std::string, std::string>& flags) {
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   try {
+    if (mode == "compare" && (argc == 5 || argc == 6))
+      return compare_archives(argv[2], argv[3], std::stod(argv[4]), argc == 6 ? argv[5] : "");
     const auto flags = parse_flags(argc, argv, 2);
     if (mode == "train") return train(flags);
     if (mode == "report") {
@@ -280,6 +338,6 @@ int main(int argc, char** argv) {
     std::cerr << "worker: " << e.what() << "\n";
     return 1;
   }
-  std::cerr << "usage: vc3d_data_parallel_worker train|report|wait ...\n";
+  std::cerr << "usage: vc3d_data_parallel_worker train|report|wait|compare ...\n";
   return 2;
 }

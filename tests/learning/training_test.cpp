@@ -257,7 +257,8 @@ BOOST_AUTO_TEST_CASE(parallel_hooks_are_called_and_one_process_is_unchanged) {
   vl::ImageToPoints model(opts);
   BOOST_TEST(parameters == model->parameters().size());
   BOOST_TEST(tensors == model->parameters().size() + model->buffers().size());
-  // Two processes: rank 1 draws its own share; a bad rank or a too-small batch is refused.
+  // Two processes: rank 1 trains on its half of each batch; a bad rank or a batch smaller than
+  // the number of processes is refused.
   vl::ParallelHooks rank1;
   rank1.rank = 1;
   rank1.world_size = 2;
@@ -266,28 +267,10 @@ BOOST_AUTO_TEST_CASE(parallel_hooks_are_called_and_one_process_is_unchanged) {
   rank1.rank = 2;
   BOOST_CHECK_THROW(train(rank1), std::invalid_argument);
   rank1.rank = 1;
-  rank1.world_size = 3;  // 4 views over 3 processes: a share of 1, too few for BatchNorm
+  rank1.world_size = 5;  // 4 views over 5 processes
   BOOST_CHECK_THROW(train(rank1), std::invalid_argument);
   at::set_num_threads(threads);
   std::filesystem::remove_all(data);
-}
-
-BOOST_AUTO_TEST_CASE(parallel_batches_depend_on_seed_step_and_rank_only) {
-  // Shares of 7 views over 3 ranks: 3, 2, 2, each distinct indices in range, reproducible.
-  for (int rank = 0; rank < 3; ++rank) {
-    const auto a = vl::parallel_batch(20, 7, 11, 5, rank, 3);
-    BOOST_TEST(a.numel() == (rank == 0 ? 3 : 2));
-    BOOST_TEST(std::get<0>(at::_unique(a)).numel() == a.numel());
-    BOOST_TEST(a.min().item<std::int64_t>() >= 0);
-    BOOST_TEST(a.max().item<std::int64_t>() < 20);
-    torch::manual_seed(rank);  // the default generator plays no part
-    BOOST_TEST(torch::equal(a, vl::parallel_batch(20, 7, 11, 5, rank, 3)));
-  }
-  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 11, 6, 0, 2)));
-  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 11, 5, 1, 2)));
-  BOOST_TEST(!torch::equal(vl::parallel_batch(1000, 8, 11, 5, 0, 2), vl::parallel_batch(1000, 8, 12, 5, 0, 2)));
-  BOOST_CHECK_THROW(vl::parallel_batch(3, 8, 0, 0, 0, 2), std::invalid_argument);  // share 4 > 3 views
-  BOOST_CHECK_THROW(vl::parallel_batch(10, 8, 0, 0, 2, 2), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(interrupted_training_resumes_to_the_uninterrupted_parameters) {

@@ -1,5 +1,6 @@
 // vc3d-points: single image to point cloud on the cube dataset (train one model, or run the
 // four-way Chamfer/Hausdorff x clean/noisy experiment).
+#include "data_parallel_tool.h"
 #include "points_run.h"
 #include "tool_main.h"
 #include "vc3d/learning/points_training.h"
@@ -50,8 +51,13 @@ int main(int argc, char** argv) {
   train->add_option("--variant", variant, "training targets")->check(CLI::IsMember({"clean", "noisy"}));
   train->add_option("--loss", loss, "training loss")->check(CLI::IsMember({"chamfer", "hausdorff"}));
   experiment->add_option("--data", exp_data, "cube dataset folder (vc3d-cubes output)")->required();
+  vc3d::tools::DataParallelOptions parallel;
+  vc3d::tools::add_data_parallel_options(*train, parallel);
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const bool is_train = train->parsed();
+    if (is_train) {
+      if (const auto code = vc3d::tools::launch_ranks_if_requested(parallel, argc, argv)) return *code;
+    }
     vc3d::tools::CommonOptions& opts = is_train ? train_opts : exp_opts;
     vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts);
@@ -77,10 +83,25 @@ int main(int argc, char** argv) {
         throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string());
       before = vl::read_points_checkpoint(checkpoint).history;  // a corrupt one is bad input (exit 2)
     }
+    // Data-parallel ranks (a world of one without launch variables; `experiment` runs alone):
+    // every rank trains on its share of each batch, rank 0 alone writes the run folder.
+    vc3d::learning::ProcessGroup group =
+        is_train ? vc3d::tools::join_process_group(parallel) : vc3d::learning::ProcessGroup();
+    vl::ParallelHooks hooks;
+    if (group.distributed()) {
+      hooks.rank = group.rank();
+      hooks.world_size = group.world_size();
+      hooks.writes_outputs = group.is_root();
+      hooks.after_backward = [&](const std::vector<torch::Tensor>& p) { group.average_gradients(p); };
+      hooks.synchronize = [&](const std::vector<torch::Tensor>& t) { group.broadcast(t, 0); };
+      hooks.any = [&](bool stop) { return group.any(stop); };
+      hooks.group = &group;
+      std::cerr << "vc3d-points: rank " << group.rank() << " of " << group.world_size() << "\n";
+    }
     vc3d::tools::RunStart start;
     start.resume = resume;
     if (is_train) start.resume_hint = "--resume to continue its training";
-    vc3d::tools::begin_run(opts, config, start);
+    if (group.is_root()) vc3d::tools::begin_run(opts, config, start);
     namespace pts = vc3d::tools::points;
     try {
       if (is_train) {
@@ -89,7 +110,14 @@ int main(int argc, char** argv) {
                   << o.split.eval_cubes << "\n";
         if (resume)
           std::cerr << "vc3d-points: resuming after epoch " << before.size() << "\n";
-        const auto r = vl::run_points_training(o, checkpoint, pts::RunLog(opts.output_dir, label, o.train.epochs, before));
+        if (!group.is_root()) {
+          vl::run_points_training(o, checkpoint, {}, hooks);
+          group.barrier();
+          return 0;
+        }
+        const auto r = vl::run_points_training(o, checkpoint, pts::RunLog(opts.output_dir, label, o.train.epochs, before),
+                                               hooks);
+        group.barrier();
         pts::write_run(opts.output_dir, o, r, grid_views);
         std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
                   << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";

@@ -4,4 +4,5 @@ add_library(vc3d_nerf_recipe STATIC nerf_recipe.cpp)
 target_include_directories(vc3d_nerf_recipe PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vc3d_nerf_recipe PUBLIC vc3d_tool_support vc3d::rendering)
 vc3d_set_warnings(vc3d_nerf_recipe)
-vc3d_add_tool(vc3d-nerf SOURCES main.cpp LIBS vc3d_nerf_recipe nlohmann_json::nlohmann_json)
+vc3d_add_tool(vc3d-nerf SOURCES main.cpp LIBS vc3d_nerf_recipe vc3d_data_parallel_tool
+  nlohmann_json::nlohmann_json)

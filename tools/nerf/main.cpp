@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data_parallel_tool.h"
 #include "nerf_recipe.h"
 #include "progress.h"
 #include "tool_main.h"
@@ -85,12 +86,19 @@ nlohmann::json read_train_log(const fs::path& path, std::int64_t step) {
 }
 
 int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool resume,
-              double max_minutes_flag) {
+              double max_minutes_flag, const vc3d::tools::DataParallelOptions& parallel) {
   vc3d::tools::configure_threads(opts.threads);
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
   if (max_minutes_flag > 0) recipe.loop.max_minutes = max_minutes_flag;
+  // Data-parallel ranks (a world of one without launch variables): every rank trains, rank 0
+  // alone writes the run folder.
+  vc3d::learning::ProcessGroup group = vc3d::tools::join_process_group(parallel);
+  const bool root = group.is_root();
+  recipe.train.rank = group.rank();
+  recipe.train.world_size = group.world_size();
+  recipe.loop.write_checkpoints = root;
   const fs::path last = opts.output_dir / "checkpoint.pt";
   if (resume && !fs::exists(last)) throw UsageError("--resume: no checkpoint at " + last.string());
 
@@ -115,7 +123,29 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   vc3d::tools::RunStart start;
   start.resume = resume;
   start.resume_hint = "--resume to continue its training";
-  vc3d::tools::begin_run(opts, config, start);
+  if (root) vc3d::tools::begin_run(opts, config, start);
+  if (group.distributed()) {
+    std::cerr << "vc3d-nerf train: rank " << group.rank() << " of " << group.world_size() << ", "
+              << recipe.train.batch_size / group.world_size() << " of " << recipe.train.batch_size
+              << " rays per step\n";
+  }
+  // Identical state on every rank: rank 0's at the start and on resume (broadcast), the
+  // gradients averaged, the occupancy grid's refresh taken from rank 0, one stop decision.
+  rn::TrainingHooks hooks;
+  if (group.distributed()) {
+    hooks.synchronize = [&](std::vector<torch::Tensor>& t) { group.broadcast(t, 0); };
+    hooks.any = [&](bool stop) { return group.any(stop); };
+    trainer.set_step_hooks({[&](const std::vector<torch::Tensor>& p) { group.average_gradients(p); },
+                            [&](torch::Tensor& e) { group.broadcast({e}, 0); }});
+  }
+  if (!root) {
+    const rn::TrainingSummary summary =
+        rn::run_training(trainer, opts.output_dir, recipe.loop, val ? &*val : nullptr, hooks);
+    group.barrier();
+    if (summary.interrupted)
+      throw vc3d::tools::interrupted_with_checkpoint("step " + std::to_string(summary.steps), last);
+    return 0;
+  }
   if (resume) {
     std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
               << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
@@ -124,7 +154,6 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
             << " views " << train.width << "x" << train.height << ", sampler "
             << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
   vc3d::tools::Progress progress("train", static_cast<std::size_t>(recipe.train.max_steps));
-  rn::TrainingHooks hooks;
   hooks.on_progress = [&](const rn::TrainingProgress& p) {
     const double psnr = -10 * std::log10(p.loss);
     nlohmann::json entry = {{"step", p.step},
@@ -149,13 +178,19 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   };
   const rn::TrainingSummary summary =
       rn::run_training(trainer, opts.output_dir, recipe.loop, val ? &*val : nullptr, hooks);
+  group.barrier();
   if (summary.interrupted)
     throw vc3d::tools::interrupted_with_checkpoint("step " + std::to_string(summary.steps), last);
+  const vc3d::learning::AllReduceStats reduced = group.gradient_totals();
+  const double reduce_steps = std::max<double>(1, double(group.gradient_steps()));
   log.push_back({{"summary",
                   {{"steps", summary.steps},
                    {"elapsed_s", summary.elapsed_s},
                    {"final_val_psnr", summary.final_val_psnr},
                    {"threads", torch::get_num_threads()},
+                   {"ranks", group.world_size()},
+                   {"allreduce_bytes_per_step", double(reduced.bytes) / reduce_steps},
+                   {"allreduce_ms_per_step", 1e3 * reduced.seconds / reduce_steps},
                    {"field", trainer.field().describe()}}}});
   vc3d::write_text_atomically(log_path, log.dump(1));
   trainer.save_weights(opts.output_dir / "weights.pt");
@@ -282,6 +317,8 @@ int main(int argc, char** argv) {
   train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt");
   train->add_option("--max-minutes", max_minutes, "Training time budget (overrides the config)")
       ->check(vc3d::tools::number_range(0, 1e6));
+  vc3d::tools::DataParallelOptions parallel;
+  vc3d::tools::add_data_parallel_options(*train, parallel);
   auto* evaluate = app.add_subcommand("evaluate", "PSNR/SSIM over the test split -> metrics.json");
   vc3d::tools::add_common_options(*evaluate, eval_opts);
   evaluate->add_option("--data", eval_data, "Blender-format dataset folder")->required();
@@ -301,7 +338,10 @@ int main(int argc, char** argv) {
   exporter->add_option("--output", export_out, "Weights file to write")->required();
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     if (*exporter) return run_export(export_opts, export_ckpt, export_out);
-    if (*train) return run_train(train_opts, train_data, resume, max_minutes);
+    if (*train) {
+      if (const auto code = vc3d::tools::launch_ranks_if_requested(parallel, argc, argv)) return *code;
+      return run_train(train_opts, train_data, resume, max_minutes, parallel);
+    }
     if (*evaluate) return run_evaluate(eval_opts, eval_data, eval_ckpt, max_views);
     return run_render(render_opts, render_ckpt, render_views);
   });

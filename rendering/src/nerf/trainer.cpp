@@ -166,9 +166,19 @@ StepStats NerfTrainer::step() {
       grid_->set_estimates(estimates);
     }
   }
-  if (options_.rank != 0) gen = step_generator(options_.seed, step_, options_.rank);
+  // Every process draws the step's whole batch, as one process does, and trains on its slice;
+  // it then skips the renderer's per-ray draws of the rays before the slice (one per ray for
+  // the occupancy sampler, one per sample for the stratified one), so N processes take the
+  // steps one process takes. The hierarchical sampler's two rounds of draws cannot be aligned
+  // that way: its processes > 0 draw other (equally distributed) values.
   const std::int64_t share = options_.batch_size / options_.world_size;
-  const auto index = torch::randint(pixels_.size(0), {share}, gen, torch::kLong);
+  const std::int64_t begin = share * options_.rank;
+  const auto all = torch::randint(pixels_.size(0), {options_.batch_size}, gen, torch::kLong);
+  const auto index = options_.world_size == 1 ? all : all.narrow(0, begin, share);
+  if (begin > 0) {
+    const std::int64_t per_ray = sampler_.type == SamplerType::occupancy ? 1 : sampler_.n_pts_per_ray;
+    torch::rand({begin * per_ray}, gen);
+  }
   const auto target = pixels_.index_select(0, index);
   const double lr = learning_rate(step_);
   for (auto& group : optimizer_->param_groups())

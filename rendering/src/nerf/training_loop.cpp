@@ -56,7 +56,10 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
   int acc_n = 0;
   TrainingSummary summary;
   InterruptibleScope interruptible;  // a signal stops the loop after its step
-  while (trainer.steps_done() < total && (budget_s <= 0 || trainer.elapsed_seconds() < budget_s)) {
+  // Stop decisions taken by every process alike (TrainingHooks::any).
+  auto agreed = [&](bool stop) { return hooks.any ? hooks.any(stop) : stop; };
+  auto out_of_time = [&] { return budget_s > 0 && agreed(trainer.elapsed_seconds() >= budget_s); };
+  while (trainer.steps_done() < total && !out_of_time()) {
     const StepStats st = trainer.step();
     acc.loss += st.loss;
     acc.samples_per_ray += double(st.n_samples) / st.n_rays;
@@ -79,7 +82,7 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
       acc = TrainingProgress();
       acc_n = 0;
     }
-    if (interrupt_requested()) {
+    if (agreed(interrupt_requested())) {
       save(last);
       summary.interrupted = true;
       break;

@@ -11,6 +11,7 @@
 #include <torch/types.h>
 
 #include "vc3d/learning/cube_dataset.h"
+#include "vc3d/learning/data_parallel.h"
 #include "vc3d/learning/image_to_points.h"
 
 namespace vc3d::learning {
@@ -44,38 +45,35 @@ struct TrainOptions {
   int eval_every = 1;              // epochs between evaluations (the first and last always)
 };
 
-/// How train_image_to_points() shares its work with other processes (data-parallel training).
-/// The default is one process: every hook is empty and nothing changes.
+/// How train_image_to_points() shares its work with other processes (data-parallel training,
+/// vc3d/learning/data_parallel.h). The default is one process: every hook is empty and nothing
+/// changes.
 ///
 /// With world_size > 1, every process runs the same loop on the same data and options:
 /// - the model is initialised from TrainOptions::seed on every process, then `synchronize` is
 ///   called once with every parameter and buffer (after a resume too), so a broadcast from rank
 ///   0 makes the processes start equal;
-/// - step s (counted from 0 over the whole run) draws this process's share of the global batch
-///   (batch_size / world_size views, one more on the first batch_size % world_size ranks) without
-///   replacement from a generator seeded by (TrainOptions::seed, s, rank), so the draw depends on
-///   nothing but the step and a resumed run draws what an uninterrupted one would; every epoch
-///   has the single-process number of steps;
+/// - every process draws the batch one process would (the epoch's permutation from the seeded
+///   generator, which advances alike everywhere) and trains on its batch_share() of it, its loss
+///   weighted by the share's loss_scale; with `group` set the encoder's batch norms use the
+///   statistics of the whole batch (ImageToPoints::set_process_group). So N processes train the
+///   model one process trains, up to float rounding, and a checkpoint resumes with any number of
+///   processes. A batch with fewer views than processes is skipped (one process would train it);
 /// - `after_backward` is called after every backward pass and before the optimiser step with the
 ///   parameters, whose gradients it should average over the processes (all-reduce / world_size);
-/// - only a process with writes_outputs set writes checkpoints; the others still evaluate and
-///   call on_epoch (the metrics are the same on every process once the parameters agree).
-/// With world_size == 1 the batches are consecutive slices of a per-epoch permutation drawn from
-/// torch's default generator (as always), and the hooks, if set, are called all the same.
+/// - `any` (when set) turns each process's stop request (a signal) into one decision, so that
+///   every process stops after the same step; only a process with writes_outputs set writes
+///   checkpoints; the others still evaluate and call on_epoch (the metrics are the same on every
+///   process once the parameters agree).
 struct ParallelHooks {
   int rank = 0;               // this process, in [0, world_size)
   int world_size = 1;         // processes sharing the global batch, >= 1
   bool writes_outputs = true; // whether this process writes checkpoints (rank 0 in practice)
   std::function<void(const std::vector<torch::Tensor>& parameters)> after_backward;  // gradient all-reduce
   std::function<void(const std::vector<torch::Tensor>& tensors)> synchronize;        // broadcast at start/resume
+  std::function<bool(bool stop)> any;  // true on every process when any passes true
+  ProcessGroup* group = nullptr;       // batch norms over the global batch (not owned)
 };
-
-/// This process's views of step `step` under `hooks` with world_size > 1 (see ParallelHooks):
-/// (share,) int64 indices into the num_views training views, distinct, drawn from a generator
-/// seeded by (seed, step, rank). Throws std::invalid_argument when the share is < 1 or larger
-/// than num_views.
-torch::Tensor parallel_batch(std::int64_t num_views, int batch_size, std::uint64_t seed, std::int64_t step,
-                             int rank, int world_size);
 
 /// Metrics on an evaluation set (means over its views).
 struct EvalMetrics {

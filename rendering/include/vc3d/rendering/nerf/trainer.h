@@ -1,10 +1,11 @@
 #pragma once
 // NeRF training: random ray batches over all training pixels, MSE on colour, Adam, a learning
 // rate schedule, occupancy-grid updates, and checkpoints that resume bit for bit (seeded: the
-// randomness of step k on process `rank` comes from a generator seeded with (seed, k, rank), so
-// a resumed run draws what an uninterrupted one would); the loop is run_training
-// (training_loop.h). Data parallel: one NerfTrainer per process, TrainOptions::rank /
-// world_size split each step's rays, StepHooks average gradients and the occupancy grid.
+// randomness of step k comes from a generator seeded with (seed, k), so a resumed run draws what
+// an uninterrupted one would); the loop is run_training (training_loop.h). Data parallel: one
+// NerfTrainer per process, each drawing the step's whole batch and training on its slice
+// (TrainOptions::rank / world_size), so a run does not depend on the number of processes;
+// StepHooks average gradients and the occupancy grid.
 
 #include <cstdint>
 #include <filesystem>
@@ -50,8 +51,9 @@ struct TrainOptions {
   int occupancy_warmup_steps = 256;      // before this step updates evaluate every cell
   std::uint64_t seed = 1;                // base seed of all randomness
   int rank = 0;                          // this process in a data-parallel run, in [0, world_size)
-  int world_size = 1;                    // processes sharing a step; each draws batch_size /
-                                         // world_size rays (batch_size a multiple of it)
+  int world_size = 1;                    // processes sharing a step; each trains on its slice
+                                         // of batch_size / world_size rays (batch_size a
+                                         // multiple of it) of the step's batch
 };
 
 /// Per-step callbacks of NerfTrainer::step() for data-parallel training; each may be empty.

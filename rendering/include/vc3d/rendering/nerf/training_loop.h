@@ -59,6 +59,9 @@ struct TrainingHooks {
   /// Called once before the first step with NerfTrainer::synchronize's tensors: overwrite them
   /// in place so that every process starts from the same state (a broadcast from rank 0).
   std::function<void(std::vector<torch::Tensor>& tensors)> synchronize;
+  /// Data-parallel runs: returns true on every process when any passes true (an all-reduce of
+  /// the flag), so that the time budget and a signal stop every process after the same step.
+  std::function<bool(bool stop)> any;
 };
 
 /// Mean PSNR (dB) of the field's renders of `views` (render_rays_chunked with the trainer's
