@@ -3,6 +3,7 @@
 // and of the points model (configs/points.yaml). Prints JSON on stdout.
 //
 //   vc3d-bench-data-parallel [--nproc N] [--steps S] [--points-steps P] [--threads T]
+//       [--nerf-data lego_400 --nerf-steps K]
 //   (ranks: --mode allreduce|points, --bucket B, --out F)
 //
 // Without launch variables it counts the parameters, measures which fraction of the grid table's
@@ -12,9 +13,12 @@
 // steps). Rank 0 writes the timings; the parent merges them into the JSON. Then the points
 // recipe's training step (P timed steps) at 1 rank x 1 thread, 2 ranks x 1 thread and 1 rank x 2
 // threads: samples/s and scaling efficiency = 2-rank samples/s / (2 x 1-rank 1-thread samples/s).
+// With --nerf-data, the same three for vc3d-nerf train on the fast recipe (K steps): steps/s,
+// rays/s, all-reduce time and bytes per step, scaling efficiency.
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <stdexcept>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -208,6 +212,34 @@ int run_points_rank(int steps, const std::string& out) {
   return 0;
 }
 
+// vc3d-nerf train on the fast recipe for `steps` steps at `ranks` x `threads` (the tool next to
+// this benchmark, no validation); its train_log.json summary gives the training time (grid
+// updates included, data loading not).
+json nerf_training(const std::filesystem::path& data, int steps, int ranks, int threads,
+                   const std::filesystem::path& dir) {
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "vc3d-nerf";
+  const auto out = dir / ("nerf_" + std::to_string(ranks) + "x" + std::to_string(threads));
+  const std::string command =
+      exe.string() + " train --config " + VC3D_SOURCE_DIR_BENCH + "/configs/nerf_lego_fast.yaml --data " +
+      data.string() + " --output-dir " + out.string() + " --threads " + std::to_string(threads) +
+      " --nproc " + std::to_string(ranks) + " --set training.max_steps=" + std::to_string(steps) +
+      " --set training.n_val_views=0 --set training.checkpoint_interval=100000 > /dev/null 2>&1";
+  if (std::system(command.c_str()) != 0) throw std::runtime_error("failed: " + command);
+  std::ifstream in(out / "train_log.json");
+  const json log = json::parse(in);
+  const json summary = log.back()["summary"];
+  const double seconds = summary["elapsed_s"].get<double>();
+  const int batch = 2048;
+  return {{"ranks", ranks},
+          {"threads_per_rank", threads},
+          {"steps", summary["steps"]},
+          {"training_seconds", seconds},
+          {"steps_per_s", summary["steps"].get<double>() / seconds},
+          {"rays_per_s", summary["steps"].get<double>() * batch / seconds},
+          {"allreduce_ms_per_step", summary.value("allreduce_ms_per_step", 0.0)},
+          {"allreduce_bytes_per_step", summary.value("allreduce_bytes_per_step", 0.0)}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -215,7 +247,8 @@ int main(int argc, char** argv) {
     int nproc = 2, steps = 30, threads = 1;
     std::int64_t bucket = 25 << 20;
     std::string out, mode = "allreduce";
-    int points_steps = 10;
+    int points_steps = 10, nerf_steps = 0;
+    std::string nerf_data;
     for (int i = 1; i + 1 < argc; i += 2) {
       const std::string a = argv[i];
       if (a == "--nproc") nproc = std::stoi(argv[i + 1]);
@@ -225,6 +258,8 @@ int main(int argc, char** argv) {
       else if (a == "--out") out = argv[i + 1];
       else if (a == "--mode") mode = argv[i + 1];
       else if (a == "--points-steps") points_steps = std::stoi(argv[i + 1]);
+      else if (a == "--nerf-steps") nerf_steps = std::stoi(argv[i + 1]);
+      else if (a == "--nerf-data") nerf_data = argv[i + 1];
       else {
         std::cerr << "vc3d-bench-data-parallel: unknown option " << a
                   << "; expected --nproc, --steps, --threads\n";
@@ -306,6 +341,17 @@ int main(int argc, char** argv) {
       if (ranks == 1 && per_rank == 1) one_by_one = rate;
       if (ranks == 2) run["scaling_efficiency"] = rate / (2 * one_by_one);
       report["points_training"].push_back(run);
+    }
+    if (nerf_steps > 0 && !nerf_data.empty()) {
+      report["nerf_training"] = json::array();
+      double one = 0;
+      for (const auto& [ranks, per_rank] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {1, 2}}) {
+        json run = nerf_training(nerf_data, nerf_steps, ranks, per_rank, dir);
+        const double rate = run["rays_per_s"].get<double>();
+        if (ranks == 1 && per_rank == 1) one = rate;
+        if (ranks == 2) run["scaling_efficiency"] = rate / (2 * one);
+        report["nerf_training"].push_back(run);
+      }
     }
     std::filesystem::remove_all(dir);
     report["load_average_at_end"] = load_average();
