@@ -19,10 +19,9 @@ namespace {
 
 constexpr const char* kFormat = "vc3d-nerf-checkpoint-1";
 
-at::Generator step_generator(std::uint64_t seed, std::int64_t step, int rank) {
-  // SplitMix-style mixing so that neighbouring (seed, step, rank) give unrelated streams.
-  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1 +
-                    static_cast<std::uint64_t>(rank) * 0xD1B54A32D192ED03ull;
+at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
+  // SplitMix-style mixing so that neighbouring (seed, step) give unrelated streams.
+  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return at::detail::createCPUGenerator(z ^ (z >> 31));
@@ -152,9 +151,9 @@ double NerfTrainer::learning_rate(std::int64_t step) const {
 
 StepStats NerfTrainer::step() {
   const auto start = std::chrono::steady_clock::now();
-  // The grid refresh draws from rank 0's stream on every process (the same cells everywhere);
-  // rank 0 then goes on with that stream, as a single process does.
-  at::Generator gen = step_generator(options_.seed, step_, 0);
+  // The grid refresh draws from the step's stream on every process (the same cells everywhere),
+  // then the rays, as one process does.
+  at::Generator gen = step_generator(options_.seed, step_);
   if (grid_ && step_ % options_.occupancy_update_every == 0) {
     field_->eval();
     grid_->update([&](const torch::Tensor& p) { return field_->density(p); }, gen,
