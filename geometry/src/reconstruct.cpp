@@ -418,21 +418,28 @@ std::vector<std::int64_t> split_layers(const std::vector<std::int64_t>& points_p
 
 namespace {
 
-constexpr std::int64_t kChunk = 1 << 20;
-
-// Bounding box of every point of `stream` (pass 1).
-std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, const ReconstructProgress& progress) {
+// One pass over every point of `stream`, 2^20 at a time, reporting progress as `stage`.
+void for_each_chunk(PointStream& stream, const char* stage, const ReconstructProgress& progress,
+                    const std::function<void(const PointCloud&)>& use) {
+  constexpr std::int64_t kChunk = 1 << 20;
   const std::int64_t n = stream.size();
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
   stream.seek(0);
   for (std::int64_t done = 0; done < n;) {
     const PointCloud chunk = stream.read(kChunk);
+    use(chunk);
+    done += chunk.points.rows();
+    if (progress) progress(stage, done, n);
+  }
+}
+
+// Bounding box of every point of `stream` (pass 1).
+std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, const ReconstructProgress& progress) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for_each_chunk(stream, "read-bounds", progress, [&](const PointCloud& chunk) {
     lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
     hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
-    done += chunk.points.rows();
-    if (progress) progress("read-bounds", done, n);
-  }
+  });
   return {lo, hi};
 }
 
@@ -469,15 +476,11 @@ void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptio
   };
   // Pass 2: points per brick layer (every process reads the same file: the same cut everywhere).
   std::vector<std::int64_t> per_layer(std::size_t(layout.bricks[axis]), 0);
-  stream.seek(0);
-  for (std::int64_t done = 0; done < n;) {
-    const PointCloud chunk = stream.read(kChunk);
+  for_each_chunk(stream, "read-layers", progress, [&](const PointCloud& chunk) {
     for (Eigen::Index i = 0; i < chunk.points.rows(); ++i)
       ++per_layer[std::size_t(std::clamp<std::int64_t>(index_of(chunk.points(i, axis), layout.cells), 0,
                                                        layout.bricks[axis] - 1))];
-    done += chunk.points.rows();
-    if (progress) progress("read-layers", done, n);
-  }
+  });
   const std::vector<std::int64_t> cut = split_layers(per_layer, share.count);
   share.slab = true;
   share.axis = axis;
@@ -504,17 +507,13 @@ void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptio
     return corner >= double(own_first) && corner < double(own_end);
   };
   const auto read_kept = [&](const char* stage, const std::function<void(const PointCloud&)>& use) {
-    stream.seek(0);
     std::vector<char> keep;
-    for (std::int64_t done = 0; done < n;) {
-      const PointCloud chunk = stream.read(kChunk);
+    for_each_chunk(stream, stage, progress, [&](const PointCloud& chunk) {
       keep.assign(std::size_t(chunk.points.rows()), 0);
       for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) keep[std::size_t(i)] = kept(chunk.points(i, axis));
       const PointCloud mine = select_rows(chunk, keep);
       if (mine.points.rows() > 0) use(mine);
-      done += chunk.points.rows();
-      if (progress) progress(stage, done, n);
-    }
+    });
   };
   p.input_points = n;
   if (bin) {
@@ -605,13 +604,7 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
     if (options.bin_voxels > 0) {
       // Pass 2: binning.
       PointBins bins = make_bins(grid, options);
-      stream.seek(0);
-      for (std::int64_t done = 0; done < n;) {
-        const PointCloud chunk = stream.read(kChunk);
-        bins.add(chunk);
-        done += chunk.points.rows();
-        if (progress) progress("read-bin", done, n);
-      }
+      for_each_chunk(stream, "read-bin", progress, [&](const PointCloud& chunk) { bins.add(chunk); });
       if (binning_pays(n, bins.cells(), options)) {
         BinnedCloud b = bins.representatives();
         p.cloud = std::move(b.cloud);
