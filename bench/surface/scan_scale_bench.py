@@ -83,7 +83,7 @@ def main():
             for ranks in ([int(r) for r in args.ranks.split(",")] if args.ranks else [0]):
                 out = os.path.join(args.work, f"vc3d_{n}{'_noisy' if noisy else ''}_{res}_r{ranks}")
                 cmd = [os.path.join(args.bin, "vc3d-reconstruct"), "--input", path, "--resolution", str(res),
-                       "--threads", str(args.threads), "--output-dir", out, "--set", "images.size=256"]
+                       "--threads", str(args.threads), "--output-dir", out, "--overwrite", "--set", "images.size=256"]
                 if ranks:
                     cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks)] + cmd
                 wall, rss, _ = timed(cmd, env)
@@ -99,7 +99,7 @@ def main():
         if args.cgal:
             out = os.path.join(args.work, f"cgal_{n}{'_noisy' if noisy else ''}")
             wall, rss, _ = timed([os.path.join(args.bin, "vc3d-reconstruct"), "--input", path, "--method", "cgal-poisson",
-                                  "--threads", str(args.threads), "--output-dir", out, "--set", "images.size=256"], env)
+                                  "--threads", str(args.threads), "--output-dir", out, "--overwrite", "--set", "images.size=256"], env)
             row = {"method": "cgal-poisson", "points": n, "noisy": noisy, "wall_s": wall, "peak_rss_mb": rss / 2**20,
                    "threads": args.threads}
             row.update(quality(args.bin, os.path.join(out, "mesh.ply"), args.mesh, args.samples))

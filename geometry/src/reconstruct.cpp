@@ -3,6 +3,7 @@
 #include <chrono>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -418,52 +419,61 @@ std::vector<std::int64_t> split_layers(const std::vector<std::int64_t>& points_p
 
 namespace {
 
-// One pass over every point of `stream`, 2^20 at a time, reporting progress as `stage`.
-void for_each_chunk(PointStream& stream, const char* stage, const ReconstructProgress& progress,
+constexpr std::int64_t kChunk = 1 << 20;  // points per read
+
+// Points [first, end) of a file: a process's part of it.
+struct PointRange {
+  std::int64_t first = 0, end = 0;
+};
+
+// Process `index` of `count` reads points [n index / count, n (index + 1) / count).
+PointRange range_of(std::int64_t n, int index, int count) {
+  const auto at = [&](int q) { return std::int64_t((__int128)n * q / count); };
+  return {at(index), at(index + 1)};
+}
+
+// One pass over points `range` of `stream`, kChunk at a time, reporting progress as `stage`.
+void for_each_chunk(PointStream& stream, PointRange range, const char* stage, const ReconstructProgress& progress,
                     const std::function<void(const PointCloud&)>& use) {
-  constexpr std::int64_t kChunk = 1 << 20;
-  const std::int64_t n = stream.size();
-  stream.seek(0);
-  for (std::int64_t done = 0; done < n;) {
-    const PointCloud chunk = stream.read(kChunk);
+  stream.seek(range.first);
+  for (std::int64_t done = 0; done < range.end - range.first;) {
+    const PointCloud chunk = stream.read(std::min(kChunk, range.end - range.first - done));
     use(chunk);
     done += chunk.points.rows();
-    if (progress) progress(stage, done, n);
+    if (progress) progress(stage, done, range.end - range.first);
   }
 }
 
-// Bounding box of every point of `stream` (pass 1).
-std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, const ReconstructProgress& progress) {
+void for_each_chunk(PointStream& stream, const char* stage, const ReconstructProgress& progress,
+                    const std::function<void(const PointCloud&)>& use) {
+  for_each_chunk(stream, {0, stream.size()}, stage, progress, use);
+}
+
+// Bounding box of points `range` of `stream` (pass 1).
+std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, PointRange range,
+                                                          const ReconstructProgress& progress) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
-  for_each_chunk(stream, "read-bounds", progress, [&](const PointCloud& chunk) {
+  for_each_chunk(stream, range, "read-bounds", progress, [&](const PointCloud& chunk) {
+    if (chunk.points.rows() == 0) return;
     lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
     hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
   });
   return {lo, hi};
 }
 
-// The rows of `chunk` with keep[i].
-PointCloud select_rows(const PointCloud& chunk, const std::vector<char>& keep) {
-  const Eigen::Index m = std::count(keep.begin(), keep.end(), 1);
-  PointCloud out;
-  out.points.resize(m, 3);
-  if (chunk.has_normals()) out.normals.resize(m, 3);
-  Eigen::Index next = 0;
-  for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) {
-    if (!keep[std::size_t(i)]) continue;
-    out.points.row(next) = chunk.points.row(i);
-    if (chunk.has_normals()) out.normals.row(next) = chunk.normals.row(i);
-    ++next;
-  }
-  return out;
-}
+// One oriented point on its way to the processes that keep it.
+struct Routed {
+  double x[3], n[3];
+  std::int64_t index;  // in the file
+};
 
-// The slab path of reconstruct_file_share: this process keeps the points of its brick layers plus
-// the halo, and every global decision (binning, the mean count, the normal vote, the spacing) is
-// summed over the processes. Fills p (but for orientation) and share's slab fields.
-void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptions& options, BrickShare& share,
-                  const ReconstructProgress& progress, Prepared& p, Stopwatch& clock) {
+// The slab path of reconstruct_file_share: this process reads its range of the file and sends
+// each point to the processes whose slab plus halo holds it; it keeps what it receives. Every
+// global decision (binning, the mean count, the normal vote, the spacing) is summed over the
+// processes. Fills p (but for orientation) and share's slab fields.
+void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const ReconstructOptions& options,
+                  BrickShare& share, const ReconstructProgress& progress, Prepared& p, Stopwatch& clock) {
   const std::int64_t n = stream.size();
   const BrickLayout layout = brick_layout(grid, options.brick_cells);
   int axis = 0;
@@ -474,54 +484,94 @@ void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptio
   const auto index_of = [&](double x, double step) {
     return std::int64_t(std::floor((x - grid.origin[axis]) / (step * grid.voxel_size)));
   };
-  // Pass 2: points per brick layer (every process reads the same file: the same cut everywhere).
+  // Pass 2: points per brick layer, summed over the processes: the same cut everywhere.
   std::vector<std::int64_t> per_layer(std::size_t(layout.bricks[axis]), 0);
-  for_each_chunk(stream, "read-layers", progress, [&](const PointCloud& chunk) {
+  for_each_chunk(stream, mine, "read-layers", progress, [&](const PointCloud& chunk) {
     for (Eigen::Index i = 0; i < chunk.points.rows(); ++i)
       ++per_layer[std::size_t(std::clamp<std::int64_t>(index_of(chunk.points(i, axis), layout.cells), 0,
                                                        layout.bricks[axis] - 1))];
   });
+  share.sum_over_processes(per_layer);
   const std::vector<std::int64_t> cut = split_layers(per_layer, share.count);
   share.slab = true;
   share.axis = axis;
   share.first_layer = cut[std::size_t(share.index)];
   share.end_layer = cut[std::size_t(share.index) + 1];
+  share.points_read = mine.end - mine.first;
   clock.lap("read-layers");
-  // Owned voxels along the axis: [own_first, own_end) (open at the grid's ends); kept: those
-  // within the halo, rounded out to whole binning cells so every kept cell is complete.
+  // Process q owns voxels [own_first(q), own_end(q)) along the axis (open at the grid's ends) and
+  // keeps the cells within the halo, rounded out to whole binning cells so every kept cell is
+  // complete.
   constexpr std::int64_t kFar = std::int64_t(1) << 40;
-  const std::int64_t own_first = share.first_layer == 0 ? -kFar : share.first_layer * layout.cells;
-  const std::int64_t own_end = share.end_layer >= layout.bricks[axis] ? kFar : share.end_layer * layout.cells;
+  const auto own_first = [&](int q) { return cut[std::size_t(q)] == 0 ? -kFar : cut[std::size_t(q)] * layout.cells; };
+  const auto own_end = [&](int q) {
+    return cut[std::size_t(q) + 1] >= layout.bricks[axis] ? kFar : cut[std::size_t(q) + 1] * layout.cells;
+  };
   const double halo = std::ceil(options.halo_voxels);
   const bool bin = options.bin_voxels > 0;
   const double cell = bin ? options.bin_voxels : 1.0;  // voxels
-  const std::int64_t keep_first = std::int64_t(std::floor((double(own_first) - halo) / cell));
-  const std::int64_t keep_end = std::int64_t(std::ceil((double(own_end) + halo) / cell));
-  const auto kept = [&](double x) {
-    const std::int64_t c = index_of(x, cell);
-    return c >= keep_first && c < keep_end;
-  };
+  std::vector<std::int64_t> keep_first(std::size_t(share.count)), keep_end(std::size_t(share.count));
+  for (int q = 0; q < share.count; ++q) {
+    keep_first[std::size_t(q)] = std::int64_t(std::floor((double(own_first(q)) - halo) / cell));
+    keep_end[std::size_t(q)] = std::int64_t(std::ceil((double(own_end(q)) + halo) / cell));
+  }
   // A cell (or raw point) belongs to the process whose owned voxels hold its lower corner.
   const auto owned_cell = [&](std::int64_t c) {
     const double corner = double(c) * cell;
-    return corner >= double(own_first) && corner < double(own_end);
+    return corner >= double(own_first(share.index)) && corner < double(own_end(share.index));
   };
-  const auto read_kept = [&](const char* stage, const std::function<void(const PointCloud&)>& use) {
-    std::vector<char> keep;
-    for_each_chunk(stream, stage, progress, [&](const PointCloud& chunk) {
-      keep.assign(std::size_t(chunk.points.rows()), 0);
-      for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) keep[std::size_t(i)] = kept(chunk.points(i, axis));
-      const PointCloud mine = select_rows(chunk, keep);
-      if (mine.points.rows() > 0) use(mine);
-    });
+  // One pass over this process's range in rounds of kChunk points (the same number of rounds on
+  // every process): each point goes to every process that keeps it; `use` gets what arrives,
+  // with the points' indices in the file.
+  const std::int64_t rounds = std::max<std::int64_t>(1, ((n + share.count - 1) / share.count + kChunk - 1) / kChunk);
+  const auto exchange_kept = [&](const char* stage,
+                                 const std::function<void(const PointCloud&, const std::vector<std::int64_t>&)>& use) {
+    stream.seek(mine.first);
+    std::int64_t at = mine.first;
+    for (std::int64_t round = 0; round < rounds; ++round) {
+      const std::int64_t take = std::min(kChunk, mine.end - at);
+      PointCloud chunk;
+      if (take > 0) chunk = stream.read(take);
+      std::vector<std::vector<char>> outgoing(std::size_t(share.count));
+      for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) {
+        const std::int64_t c = index_of(chunk.points(i, axis), cell);
+        Routed r{{chunk.points(i, 0), chunk.points(i, 1), chunk.points(i, 2)},
+                 {chunk.normals(i, 0), chunk.normals(i, 1), chunk.normals(i, 2)},
+                 at + i};
+        for (int q = 0; q < share.count; ++q)
+          if (c >= keep_first[std::size_t(q)] && c < keep_end[std::size_t(q)]) {
+            const char* bytes = reinterpret_cast<const char*>(&r);
+            outgoing[std::size_t(q)].insert(outgoing[std::size_t(q)].end(), bytes, bytes + sizeof(Routed));
+          }
+      }
+      at += chunk.points.rows();
+      const std::vector<char> incoming = share.exchange(outgoing);
+      const Eigen::Index m = Eigen::Index(incoming.size() / sizeof(Routed));
+      PointCloud got;
+      got.points.resize(m, 3);
+      got.normals.resize(m, 3);
+      std::vector<std::int64_t> indices(static_cast<std::size_t>(m));
+      for (Eigen::Index i = 0; i < m; ++i) {
+        Routed r;
+        std::memcpy(&r, incoming.data() + std::size_t(i) * sizeof(Routed), sizeof(Routed));
+        for (int a = 0; a < 3; ++a) {
+          got.points(i, a) = r.x[a];
+          got.normals(i, a) = r.n[a];
+        }
+        indices[std::size_t(i)] = r.index;
+      }
+      if (m > 0) use(got, indices);
+      if (progress) progress(stage, at - mine.first, mine.end - mine.first);
+    }
   };
   p.input_points = n;
   if (bin) {
+    // Fixed-point bins: the representatives do not depend on the order the points arrive in.
     PointBins bins = make_bins(grid, options);
     share.points_kept = 0;
-    read_kept("read-bin", [&](const PointCloud& mine) {
-      share.points_kept += mine.points.rows();
-      bins.add(mine);
+    exchange_kept("read-bin", [&](const PointCloud& got, const std::vector<std::int64_t>&) {
+      share.points_kept += got.points.rows();
+      bins.add(got);
     });
     BinnedCloud b = bins.representatives();
     p.owned.assign(b.keys.size(), 0);
@@ -541,20 +591,29 @@ void prepare_slab(PointStream& stream, const Grid3& grid, const ReconstructOptio
       return;
     }
   }
-  // Sparser than the grid: the raw points of the slab and halo.
+  // Sparser than the grid: the raw points of the slab and halo, in file order.
   std::vector<PointCloud> parts;
+  std::vector<std::pair<std::int64_t, std::int64_t>> order;  // (index in the file, row in `parts`)
   std::int64_t total = 0;
-  read_kept("read", [&](const PointCloud& mine) {
-    total += mine.points.rows();
-    parts.push_back(mine);
+  exchange_kept("read", [&](const PointCloud& got, const std::vector<std::int64_t>& indices) {
+    for (std::size_t i = 0; i < indices.size(); ++i) order.emplace_back(indices[i], total + std::int64_t(i));
+    total += got.points.rows();
+    parts.push_back(got);
   });
-  p.cloud.points.resize(total, 3);
-  p.cloud.normals.resize(total, 3);
+  Points points(total, 3), normals(total, 3);
   std::int64_t next = 0;
   for (const PointCloud& part : parts) {
-    p.cloud.points.middleRows(next, part.points.rows()) = part.points;
-    p.cloud.normals.middleRows(next, part.points.rows()) = part.normals;
+    points.middleRows(next, part.points.rows()) = part.points;
+    normals.middleRows(next, part.points.rows()) = part.normals;
     next += part.points.rows();
+  }
+  parts.clear();
+  std::sort(order.begin(), order.end());
+  p.cloud.points.resize(total, 3);
+  p.cloud.normals.resize(total, 3);
+  for (std::int64_t i = 0; i < total; ++i) {
+    p.cloud.points.row(i) = points.row(order[std::size_t(i)].second);
+    p.cloud.normals.row(i) = normals.row(order[std::size_t(i)].second);
   }
   share.points_kept = total;
   p.owned.assign(std::size_t(total), 0);
@@ -586,20 +645,29 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   PointStream stream(path);
   const std::int64_t n = stream.size();
   if (n < 3) throw std::invalid_argument("reconstruct: " + path.string() + " has " + std::to_string(n) + " points; expected >= 3");
-  const auto [lo, hi] = stream_bounds(stream, progress);  // pass 1
+  // Slabs: each process reads its 1/count of the file and the points travel to their slabs.
+  const bool slabs = share && share->count > 1 && stream.has_normals() && options.mesher == Mesher::marching_cubes;
+  if (share && share->count > 1 &&
+      (!share->sum_over_processes || (slabs && (!share->min_over_processes || !share->exchange))))
+    throw std::invalid_argument("reconstruct_file_share: " + std::to_string(share->count) +
+                                " processes need share.sum_over_processes" +
+                                (slabs ? ", min_over_processes and exchange" : ""));
+  const PointRange mine = slabs ? range_of(n, share->index, share->count) : PointRange{0, n};
+  auto [lo, hi] = stream_bounds(stream, mine, progress);  // pass 1
+  if (slabs) {
+    std::vector<double> low_high{lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]};
+    share->min_over_processes(low_high);
+    lo = Eigen::Vector3d(low_high[0], low_high[1], low_high[2]);
+    hi = -Eigen::Vector3d(low_high[3], low_high[4], low_high[5]);
+  }
   clock.lap("read-bounds");
   const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
   Prepared p;
   p.input_points = n;
   set_bounds(p, lo, hi);
-  if (share && share->count > 1) {
-    if (!share->sum_over_processes)
-      throw std::invalid_argument("reconstruct_file_share: " + std::to_string(share->count) +
-                                  " processes need share.sum_over_processes");
-    p.share = share;
-  }
-  if (p.share && stream.has_normals() && options.mesher == Mesher::marching_cubes) {
-    prepare_slab(stream, grid, options, *share, progress, p, clock);
+  if (share && share->count > 1) p.share = share;
+  if (slabs) {
+    prepare_slab(stream, mine, grid, options, *share, progress, p, clock);
   } else {
     if (options.bin_voxels > 0) {
       // Pass 2: binning.
@@ -621,7 +689,7 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
     }
     p.mls_points = p.cloud.points.rows();
     p.share = nullptr;  // every process holds every point: nothing to sum
-    if (share) share->points_kept = n;
+    if (share) share->points_kept = share->points_read = n;
   }
   if (p.mls_points < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <condition_variable>
 #include <mutex>
 #include <random>
@@ -210,6 +211,16 @@ BOOST_AUTO_TEST_CASE(bins_do_not_depend_on_chunks) {
   BOOST_TEST((a.cloud.points - b.cloud.points).cwiseAbs().maxCoeff() == 0.0);
   BOOST_TEST((a.cloud.normals - b.cloud.normals).cwiseAbs().maxCoeff() == 0.0);
   BOOST_TEST(a.input_points == 5000);
+  // Nor on the order of the points: reversed, the same representatives bit for bit.
+  PointBins reversed(origin, 0.1);
+  PointCloud backwards;
+  backwards.points = cloud.points.colwise().reverse();
+  backwards.normals = cloud.normals.colwise().reverse();
+  reversed.add(backwards);
+  const BinnedCloud c = reversed.representatives();
+  BOOST_TEST((c.cloud.points == a.cloud.points));
+  BOOST_TEST((c.cloud.normals == a.cloud.normals));
+  BOOST_TEST((c.counts == a.counts));
   // Against the obvious reference: mean of the points whose floor((x - origin) / cell) match.
   std::int64_t total = 0;
   for (Eigen::Index r = 0; r < a.cloud.points.rows(); ++r) {
@@ -222,7 +233,8 @@ BOOST_AUTO_TEST_CASE(bins_do_not_depend_on_chunks) {
         ++count;
       }
     BOOST_TEST_REQUIRE(count == a.counts[std::size_t(r)]);
-    BOOST_TEST_REQUIRE((sum / count - a.cloud.points.row(r)).norm() < 1e-14);
+    // Fixed-point means: within 2^-32 of a cell per axis of the exact mean.
+    BOOST_TEST_REQUIRE((sum / count - a.cloud.points.row(r)).norm() < std::ldexp(0.1, -31));
     BOOST_TEST_REQUIRE(std::abs(a.cloud.normals.row(r).norm() - 1.0) < 1e-12);
     total += count;
   }
@@ -325,31 +337,46 @@ BOOST_AUTO_TEST_CASE(noisy_scan_with_outliers) {
 
 namespace {
 
-// MPI_Allreduce(MPI_SUM) between threads: each of `count` callers deposits its values, the last
-// one adds them up, every caller leaves with the sum.
-class ThreadSum {
+// MPI_Alltoallv between threads standing for processes: each of `count` callers deposits one
+// buffer per receiver; every caller leaves with what the others sent it, in sender order. The
+// k-th call of every thread forms round k.
+class ThreadExchange {
  public:
-  explicit ThreadSum(int count) : count_(count) {}
-  void operator()(std::vector<std::int64_t>& values) {
+  explicit ThreadExchange(int count) : count_(count), calls_(std::size_t(count), 0) {}
+  std::vector<char> operator()(int me, const std::vector<std::vector<char>>& outgoing) {
     std::unique_lock<std::mutex> lock(mutex_);
-    const long generation = generation_;
-    if (arrived_ == 0) sum_.assign(values.size(), 0);
-    for (std::size_t i = 0; i < values.size(); ++i) sum_[i] += values[i];
-    if (++arrived_ == count_) {
-      arrived_ = 0;
-      result_ = sum_;
-      ++generation_;
-      done_.notify_all();
-    } else {
-      done_.wait(lock, [&] { return generation_ != generation; });
+    if (int(outgoing.size()) != count_) throw std::logic_error("ThreadExchange: one buffer per process expected");
+    Round& round = rounds_[calls_[std::size_t(me)]++];
+    round.sent.resize(std::size_t(count_));
+    round.sent[std::size_t(me)] = outgoing;
+    if (++round.deposited == count_) done_.notify_all();
+    done_.wait(lock, [&] { return round.deposited == count_; });
+    std::vector<char> received;
+    for (const auto& from : round.sent) received.insert(received.end(), from[std::size_t(me)].begin(), from[std::size_t(me)].end());
+    if (++round.taken == count_) rounds_.erase(calls_[std::size_t(me)] - 1);
+    return received;
+  }
+  // MPI_Allreduce over the exchange: everyone sends its values to everyone, each reduces.
+  template <typename T, typename Reduce>
+  void all_reduce(int me, std::vector<T>& values, Reduce reduce) {
+    const char* bytes = reinterpret_cast<const char*>(values.data());
+    const std::vector<char> mine(bytes, bytes + values.size() * sizeof(T));
+    const std::vector<char> all = (*this)(me, std::vector<std::vector<char>>(std::size_t(count_), mine));
+    std::vector<T> from(values.size());
+    for (int q = 0; q < count_; ++q) {
+      std::memcpy(from.data(), all.data() + std::size_t(q) * mine.size(), mine.size());
+      for (std::size_t i = 0; i < values.size(); ++i) values[i] = q == 0 ? from[i] : reduce(values[i], from[i]);
     }
-    values = result_;
   }
 
  private:
-  int count_, arrived_ = 0;
-  long generation_ = 0;
-  std::vector<std::int64_t> sum_, result_;
+  struct Round {
+    std::vector<std::vector<std::vector<char>>> sent;  // [sender][receiver]
+    int deposited = 0, taken = 0;
+  };
+  int count_;
+  std::vector<long> calls_;
+  std::map<long, Round> rounds_;
   std::mutex mutex_;
   std::condition_variable done_;
 };
@@ -359,7 +386,7 @@ class ThreadSum {
 void check_slabs_equal_one_process(const fs::path& file, const ReconstructOptions& o, int count, bool binned) {
   const Reconstruction one = reconstruct_file(file, o);
   BOOST_TEST(one.binned == binned);
-  ThreadSum sum(count);
+  ThreadExchange world(count);
   std::vector<BrickShare> shares(static_cast<std::size_t>(count));
   std::vector<Reconstruction> results(static_cast<std::size_t>(count));
   std::vector<std::string> errors(static_cast<std::size_t>(count));
@@ -367,7 +394,14 @@ void check_slabs_equal_one_process(const fs::path& file, const ReconstructOption
   for (int q = 0; q < count; ++q) {
     shares[std::size_t(q)].index = q;
     shares[std::size_t(q)].count = count;
-    shares[std::size_t(q)].sum_over_processes = [&sum](std::vector<std::int64_t>& v) { sum(v); };
+    BrickShare& share = shares[std::size_t(q)];
+    share.sum_over_processes = [&world, q](std::vector<std::int64_t>& v) {
+      world.all_reduce(q, v, [](std::int64_t a, std::int64_t b) { return a + b; });
+    };
+    share.min_over_processes = [&world, q](std::vector<double>& v) {
+      world.all_reduce(q, v, [](double a, double b) { return std::min(a, b); });
+    };
+    share.exchange = [&world, q](const std::vector<std::vector<char>>& out) { return world(q, out); };
     threads.emplace_back([&, q] {
       try {
         results[std::size_t(q)] = reconstruct_file_share(file, o, &shares[std::size_t(q)]);
@@ -378,12 +412,15 @@ void check_slabs_equal_one_process(const fs::path& file, const ReconstructOption
   }
   for (auto& t : threads) t.join();
   std::vector<std::pair<std::int64_t, GridMesh>> parts;
-  std::int64_t kept = 0;
+  std::int64_t kept = 0, read = 0;
   for (int q = 0; q < count; ++q) {
     BOOST_TEST_REQUIRE(errors[std::size_t(q)].empty(), errors[std::size_t(q)]);
     const BrickShare& s = shares[std::size_t(q)];
     BOOST_TEST(s.slab);
     kept += s.points_kept;
+    read += s.points_read;
+    // Each process read its 1/count of the file, not the whole file.
+    BOOST_TEST(s.points_read <= one.input_points / count + 1);
     // Every process counts the whole input: the sums, not its own part.
     BOOST_TEST(results[std::size_t(q)].mls_points == one.mls_points);
     BOOST_TEST(results[std::size_t(q)].outliers == one.outliers);
@@ -395,6 +432,7 @@ void check_slabs_equal_one_process(const fs::path& file, const ReconstructOption
   // Each process held its slab and the halo, not the whole input.
   for (const BrickShare& s : shares) BOOST_TEST(s.points_kept < one.input_points, s.points_kept << " points kept");
   BOOST_TEST(kept >= one.input_points);
+  BOOST_TEST(read == one.input_points);
   std::sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<GridMesh> ordered;
   for (auto& [brick, part] : parts) ordered.push_back(std::move(part));

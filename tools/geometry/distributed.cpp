@@ -1,7 +1,8 @@
-// The bricks of one reconstruction shared over MPI ranks: every rank streams the input, keeps the
-// points of its slab of brick layers plus a halo (geometry::reconstruct_file_share; global sums
-// by MPI_Allreduce), meshes its slab's bricks, and rank 0 gathers the edge-keyed parts and welds
-// them in brick order, so the mesh equals one process's bit for bit.
+// The bricks of one reconstruction shared over MPI ranks: every rank reads 1/size of the input and
+// sends each point to the ranks whose slab of brick layers plus halo holds it
+// (geometry::reconstruct_file_share; global sums by MPI_Allreduce, points by MPI_Alltoallv),
+// meshes its slab's bricks, and rank 0 gathers the edge-keyed parts and welds them in brick
+// order, so the mesh equals one process's bit for bit.
 #include "distributed.h"
 
 #include <sys/resource.h>
@@ -10,6 +11,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -53,6 +55,36 @@ std::vector<char> pack(const geometry::BrickShare& share) {
     put(out, part.mesh.faces.data(), std::size_t(part.mesh.faces.size()));
   }
   return out;
+}
+
+// MPI_Alltoallv of byte buffers: outgoing[q] to rank q; what every rank sent here, in rank order.
+std::vector<char> exchange(const std::vector<std::vector<char>>& outgoing) {
+  const int size = int(outgoing.size());
+  const std::size_t ranks = outgoing.size();
+  std::vector<int> send_counts(ranks), send_offsets(ranks), receive_counts(ranks), receive_offsets(ranks);
+  std::int64_t sent = 0;
+  for (int q = 0; q < size; ++q) {
+    send_offsets[std::size_t(q)] = int(sent);
+    send_counts[std::size_t(q)] = int(outgoing[std::size_t(q)].size());
+    sent += std::int64_t(outgoing[std::size_t(q)].size());
+  }
+  if (sent > std::numeric_limits<int>::max())
+    throw std::runtime_error("exchange: " + std::to_string(sent) + " bytes in one round; expected under 2 GiB");
+  std::vector<char> send;
+  send.reserve(std::size_t(sent));
+  for (const std::vector<char>& part : outgoing) send.insert(send.end(), part.begin(), part.end());
+  MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  std::int64_t received = 0;
+  for (int q = 0; q < size; ++q) {
+    receive_offsets[std::size_t(q)] = int(received);
+    received += receive_counts[std::size_t(q)];
+  }
+  if (received > std::numeric_limits<int>::max())
+    throw std::runtime_error("exchange: " + std::to_string(received) + " bytes in one round; expected under 2 GiB");
+  std::vector<char> receive(static_cast<std::size_t>(received));
+  MPI_Alltoallv(send.data(), send_counts.data(), send_offsets.data(), MPI_BYTE, receive.data(), receive_counts.data(),
+                receive_offsets.data(), MPI_BYTE, MPI_COMM_WORLD);
+  return receive;
 }
 
 void unpack(const char* in, const char* end, std::vector<std::pair<std::int64_t, geometry::GridMesh>>& parts) {
@@ -112,7 +144,7 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   if (world.size == 1) {
     geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress);
     reports = {{r.bricks, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), peak_rss(),
-                r.input_points, 0, 0}};
+                r.input_points, r.input_points, 0, 0}};
     return r;
   }
 #ifdef VC3D_WITH_MPI
@@ -122,11 +154,15 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   share.sum_over_processes = [](std::vector<std::int64_t>& values) {
     MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
   };
+  share.min_over_processes = [](std::vector<double>& values) {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+  };
+  share.exchange = exchange;
   geometry::Reconstruction r =
       geometry::reconstruct_file_share(input, options, &share, world.rank == 0 ? progress : geometry::ReconstructProgress{});
   // Per rank: bricks, seconds, peak memory, and its share of the narrow band's counts (summed on
   // rank 0, so metrics.json reports the whole band, not rank 0's part of it).
-  constexpr int kFields = 9;
+  constexpr int kFields = 10;
   const double mine[kFields] = {double(r.bricks),
                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
                                 double(peak_rss()),
@@ -135,7 +171,8 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
                                 double(r.mls_stats.outside_vertices),
                                 double(share.points_kept),
                                 double(share.first_layer),
-                                double(share.end_layer)};
+                                double(share.end_layer),
+                                double(share.points_read)};
   std::vector<double> all(kFields * std::size_t(world.size));
   MPI_Gather(mine, kFields, MPI_DOUBLE, all.data(), kFields, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   const std::vector<char> bytes = pack(share);
@@ -175,8 +212,8 @@ geometry::Reconstruction reconstruct_shared(const World& world, const std::files
   reports.clear();
   for (int q = 0; q < world.size; ++q) {
     const double* f = &all[std::size_t(kFields * q)];
-    reports.push_back({std::int64_t(f[0]), f[1], std::int64_t(f[2]), std::int64_t(f[6]), std::int64_t(f[7]),
-                       std::int64_t(f[8])});
+    reports.push_back({std::int64_t(f[0]), f[1], std::int64_t(f[2]), std::int64_t(f[9]), std::int64_t(f[6]),
+                       std::int64_t(f[7]), std::int64_t(f[8])});
     r.bricks += reports.back().bricks;
     r.mls_stats.active_blocks += std::int64_t(f[3]);
     r.mls_stats.evaluated_vertices += std::int64_t(f[4]);

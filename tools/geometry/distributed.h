@@ -16,6 +16,7 @@ struct RankReport {
   std::int64_t bricks = 0;      ///< bricks of its share that held part of the narrow band
   double seconds = 0;           ///< wall time of its share (read, constraints, MLS, meshing)
   std::int64_t peak_rss = 0;    ///< bytes
+  std::int64_t points_read = 0; ///< input points it read from the file (1/ranks with slabs)
   std::int64_t points_kept = 0; ///< input points it held (its slab and halo; all without slabs)
   std::int64_t first_layer = 0, end_layer = 0;  ///< its brick layers along the slab axis
 };

@@ -73,6 +73,7 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
     per_rank.push_back({{"bricks", q.bricks},
                         {"seconds", q.seconds},
                         {"peak_rss_bytes", q.peak_rss},
+                        {"points_read", q.points_read},
                         {"points_kept", q.points_kept},
                         {"brick_layers", {q.first_layer, q.end_layer}}});
   out.metrics["per_rank"] = per_rank;

@@ -27,9 +27,12 @@ inline std::int64_t cell_index(std::uint64_t key, int axis) {
   return std::int64_t((key >> (21 * axis)) & ((std::uint64_t(1) << 21) - 1));
 }
 
-/// Accumulates points per cell of the lattice {origin + cell_size (a, b, c)}, in the order they
-/// are added, so the representatives depend only on the points and their order, not on how
-/// they were split into chunks. A cell holding one point keeps it bit for bit.
+/// Accumulates points per cell of the lattice {origin + cell_size (a, b, c)}. Positions (within
+/// the cell, in 2^-31 of its size) and unit normals (in 2^-30) are summed in fixed point, so the
+/// representatives' positions and normals depend only on the set of points added, not on their
+/// order or on how they were split into chunks (colours are summed in double, in input order).
+/// A representative lies within 2^-32 cell sizes of the exact mean; a cell holding one point
+/// keeps it bit for bit. Each normal counts as a unit vector (a zero normal adds nothing).
 /// Cell keys use 21 bits per axis: the points must lie within 2^21 cells of the origin.
 class PointBins {
  public:
@@ -40,8 +43,8 @@ class PointBins {
   PointBins& operator=(PointBins&&) noexcept;
 
   /// Adds a chunk. Every chunk must agree on having normals (and colours).
-  /// Throws std::invalid_argument for a point outside the lattice's range or an inconsistent
-  /// chunk.
+  /// Throws std::invalid_argument for a point outside the lattice's range, an inconsistent
+  /// chunk, or a cell reaching 2^31 points.
   void add(const PointCloud& chunk);
 
   /// Number of occupied cells so far.

@@ -107,15 +107,18 @@ Reconstruction reconstruct_file(const std::filesystem::path& path, const Reconst
                                 const ReconstructProgress& progress = {});
 
 /// One process's share of an MLS reconstruction split over `count` processes.
-/// With oriented input (the file has normals), the grid is cut into slabs of whole brick layers
-/// along its longest axis, balanced by point count (every process streams the file to count
-/// points per layer, so every process computes the same cut); each process keeps only the points
-/// of its slab plus a halo of options.halo_voxels (rounded out to whole binning cells), and
-/// meshes the bricks of its slab. Global quantities (occupied cells, representatives, mean
-/// spacing, the inward-normal vote, outliers) are summed over the processes with
-/// `sum_over_processes`, in fixed point, so every process decides as one process would and the
-/// welded mesh equals reconstruct_file's. Without normals (they are estimated, which needs the
-/// whole cloud) every process reads the whole input and takes bricks b % count == index.
+/// With oriented input (the file has normals), process `index` reads only points
+/// [n index / count, n (index + 1) / count) of the file. The bounding box (min over processes)
+/// and the points per brick layer (summed) give every process the same grid and the same cut
+/// into slabs of whole brick layers along the grid's longest axis, balanced by point count; each
+/// point is then sent (`exchange`) to the processes whose slab plus a halo of
+/// options.halo_voxels (rounded out to whole binning cells) holds it, and each process meshes
+/// the bricks of its slab. Global quantities (occupied cells, representatives, mean spacing, the
+/// inward-normal vote, outliers) are summed over the processes with `sum_over_processes`, in
+/// fixed point, and the per-cell representatives are fixed-point means (point_bins.h), so every
+/// process decides as one process would and the welded mesh equals reconstruct_file's. Without
+/// normals (they are estimated, which needs the whole cloud) every process reads the whole input
+/// and takes bricks b % count == index.
 /// reconstruct_file_share fills `parts` (unwelded, one per brick with triangles) and
 /// `part_bricks`; welding every share's parts in brick order gives reconstruct_file's mesh.
 struct BrickShare {
@@ -124,6 +127,12 @@ struct BrickShare {
   /// Replaces each entry by its sum over the processes (an MPI_Allreduce with MPI_SUM); needed
   /// when count > 1. Every process calls it the same number of times, in the same order.
   std::function<void(std::vector<std::int64_t>&)> sum_over_processes;
+  /// Replaces each entry by its minimum over the processes (MPI_Allreduce with MPI_MIN); needed
+  /// when count > 1 with oriented input. Collective, as sum_over_processes.
+  std::function<void(std::vector<double>&)> min_over_processes;
+  /// Sends outgoing[q] to process q and returns what every process sent to this one, in process
+  /// order (MPI_Alltoallv); needed when count > 1 with oriented input. Collective.
+  std::function<std::vector<char>(const std::vector<std::vector<char>>&)> exchange;
   // Filled by reconstruct_file_share:
   std::vector<GridMesh> parts;
   std::vector<std::int64_t> part_bricks;
@@ -131,6 +140,7 @@ struct BrickShare {
   int axis = -1;                 ///< slab axis (0 x, 1 y, 2 z)
   std::int64_t first_layer = 0;  ///< this process's brick layers along `axis`: [first, end)
   std::int64_t end_layer = 0;
+  std::int64_t points_read = 0;  ///< input points this process read from the file
   std::int64_t points_kept = 0;  ///< input points this process kept (its slab and halo)
 };
 
