@@ -249,6 +249,25 @@ int main(int argc, char** argv) {
     std::string out, mode = "allreduce";
     int points_steps = 10, nerf_steps = 0;
     std::string nerf_data;
+    for (int i = 1; i < argc; ++i)
+      if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
+        std::cout << "vc3d-bench-data-parallel: gradient all-reduce and training throughput of data-parallel ranks on "
+                     "this machine (JSON on stdout)\n"
+                     "Usage: vc3d-bench-data-parallel [--nproc N] [--steps S] [--points-steps P] [--threads T]\n"
+                     "       [--nerf-data DIR --nerf-steps K]\n"
+                     "  --nproc N         ranks of the all-reduce timing (default 2)\n"
+                     "  --steps S         timed all-reduce steps (default 30)\n"
+                     "  --points-steps P  timed steps of the points recipe per layout (default 10)\n"
+                     "  --threads T       threads per rank of the all-reduce timing (default 1)\n"
+                     "  --nerf-data DIR   also time vc3d-nerf train's fast recipe on this dataset for K steps\n"
+                     "Layouts timed: 1 rank x 1 thread, 2 ranks x 1 thread, 1 rank x 2 threads; scaling efficiency =\n"
+                     "2-rank throughput / (2 x 1-rank 1-thread throughput).\n";
+        return 0;
+      }
+    if (argc % 2 == 0) {
+      std::cerr << "vc3d-bench-data-parallel: option " << argv[argc - 1] << " has no value; see --help\n";
+      return 2;
+    }
     for (int i = 1; i + 1 < argc; i += 2) {
       const std::string a = argv[i];
       if (a == "--nproc") nproc = std::stoi(argv[i + 1]);
@@ -262,7 +281,7 @@ int main(int argc, char** argv) {
       else if (a == "--nerf-data") nerf_data = argv[i + 1];
       else {
         std::cerr << "vc3d-bench-data-parallel: unknown option " << a
-                  << "; expected --nproc, --steps, --threads\n";
+                  << "; expected --nproc, --steps, --threads, --points-steps, --nerf-data, --nerf-steps (see --help)\n";
         return 2;
       }
     }

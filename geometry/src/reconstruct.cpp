@@ -438,6 +438,9 @@ void for_each_chunk(PointStream& stream, PointRange range, const char* stage, co
   stream.seek(range.first);
   for (std::int64_t done = 0; done < range.end - range.first;) {
     const PointCloud chunk = stream.read(std::min(kChunk, range.end - range.first - done));
+    if (chunk.points.rows() == 0)
+      throw std::runtime_error("reconstruct: the point stream ended at point " + std::to_string(range.first + done) +
+                               " of " + std::to_string(stream.size()));
     use(chunk);
     done += chunk.points.rows();
     if (progress) progress(stage, done, range.end - range.first);
@@ -532,6 +535,9 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
       const std::int64_t take = std::min(kChunk, mine.end - at);
       PointCloud chunk;
       if (take > 0) chunk = stream.read(take);
+      if (chunk.points.rows() != std::max<std::int64_t>(take, 0))
+        throw std::runtime_error("reconstruct: the point stream ended at point " + std::to_string(at) + " of " +
+                                 std::to_string(n));
       std::vector<std::vector<char>> outgoing(std::size_t(share.count));
       for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) {
         const std::int64_t c = index_of(chunk.points(i, axis), cell);

@@ -28,10 +28,11 @@ void Progress::update(std::size_t done, const std::string& message) {
   char line[256];
   if (total_) {
     const double eta = done ? elapsed * (double(total_) / done - 1.0) : 0.0;
-    std::snprintf(line, sizeof line, "%s: %zu/%zu (%3.0f%%) %.1fs elapsed, eta %.1fs", label_.c_str(),
-                  done, total_, 100.0 * done / total_, elapsed, eta);
+    std::snprintf(line, sizeof line, "%s: %zu/%zu (%3.0f%%) %.1fs elapsed, %.3g/s, eta %.1fs", label_.c_str(),
+                  done, total_, 100.0 * done / total_, elapsed, elapsed > 0 ? done / elapsed : 0.0, eta);
   } else {
-    std::snprintf(line, sizeof line, "%s: %zu done, %.1fs elapsed", label_.c_str(), done, elapsed);
+    std::snprintf(line, sizeof line, "%s: %zu done, %.1fs elapsed, %.3g/s", label_.c_str(), done, elapsed,
+                  elapsed > 0 ? done / elapsed : 0.0);
   }
   std::cerr << (tty_ ? "\r\033[K" : "") << line << (message.empty() ? "" : "  ") << message
             << (tty_ ? "" : "\n") << std::flush;

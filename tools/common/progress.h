@@ -1,5 +1,6 @@
 #pragma once
-// Progress on stderr for long work: a rewritten line on a terminal, a line every ~10% otherwise.
+// Progress on stderr for long work: done/total, elapsed time, rate (per second) and ETA; a
+// rewritten line on a terminal, a line every ~10% otherwise.
 
 #include <chrono>
 #include <cstddef>
