@@ -8,7 +8,7 @@ packages=(
   build-essential cmake ccache pkg-config
   libpcl-dev libcgal-dev libeigen3-dev libflann-dev libnanoflann-dev
   libopencv-dev libtorch-dev libopenblas0-openmp
-  libboost-test-dev libgif-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libboost-test-dev libgif-dev zlib1g-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libcmark-gfm-dev libcmark-gfm-extensions-dev
   # Optional components, switched on when found: MPI (vc3d-reconstruct across processes),
   # libtorch's c10d over Gloo, the Python module (Debian's python3-torch is the same libtorch).

@@ -23,6 +23,7 @@
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
+#include "vc3d/common/zip_archive_check.h"
 #include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/f_score.h"
 #include "vc3d/learning/hausdorff_distance.h"
@@ -127,6 +128,8 @@ void save_state(const std::filesystem::path& path, ImageToPoints& model, torch::
 
 torch::serialize::InputArchive open_state(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
+  // libtorch checks no CRC-32 and can crash on damaged TorchScript code records: check first.
+  check_zip_archive(path);
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path.string());

@@ -350,6 +350,16 @@ BOOST_AUTO_TEST_CASE(interrupted_training_resumes_to_the_uninterrupted_parameter
   BOOST_CHECK_THROW(train({path, 10, true}), vc3d::InputError);
   std::ofstream(out / "garbage.pt") << "not a checkpoint";
   BOOST_CHECK_THROW(vl::read_points_checkpoint(out / "garbage.pt"), vc3d::InputError);
+  // A flipped byte in the weights (the middle of the file): libtorch alone would load it.
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    bytes[bytes.size() / 2] ^= 0x01;
+    std::ofstream(out / "flipped.pt", std::ios::binary) << bytes;
+  }
+  BOOST_CHECK_EXCEPTION(vl::read_points_checkpoint(out / "flipped.pt"), vc3d::InputError, [](const vc3d::InputError& e) {
+    return std::string(e.what()).find("fails its CRC-32 check") != std::string::npos;
+  });
   at::set_num_threads(threads);
   std::filesystem::remove_all(data);
   std::filesystem::remove_all(out);

@@ -18,6 +18,7 @@
 #include "config.h"
 #include "fixture.h"
 #include "nerf_recipe.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/rendering/nerf.h"
 
 namespace rn = vc3d::rendering::nerf;
@@ -191,6 +192,41 @@ BOOST_AUTO_TEST_CASE(corrupt_or_mismatched_checkpoints_are_clear_errors) {
   auto wrong = rn::make_field(other);
   BOOST_CHECK_EXCEPTION(rn::load_field_checkpoint(good, *wrong, nullptr), std::runtime_error,
                         [](const std::runtime_error& e) { return std::string(e.what()).find("config asks for") != std::string::npos; });
+}
+
+// fuzz_checkpoint's find (tests/fuzz/regressions/checkpoint_torchscript_segv.pt): its seed with
+// one byte changed in a TorchScript code record and one in a central directory name made
+// libtorch 1.13 segfault in ScriptTypeParser::parseClassConstant. vc3d's archive check refuses
+// it before libtorch parses anything: for the renamed record, and, with that name repaired, for
+// the code record's CRC-32.
+BOOST_AUTO_TEST_CASE(fuzz_regression_damaged_torchscript_is_an_input_error) {
+  TempDir dir("vc3d_nerf_fuzz_regression");
+  const fs::path found = fs::path(VC3D_SOURCE_DIR) / "tests" / "fuzz" / "regressions" / "checkpoint_torchscript_segv.pt";
+  auto field = rn::make_field(small_recipe("nerf_lego_fast.yaml").field);
+  auto error = [&](const fs::path& p) -> std::string {
+    try {
+      rn::load_field_checkpoint(p, *field, nullptr);
+    } catch (const vc3d::InputError& e) {
+      return e.what();
+    } catch (const std::exception& e) {
+      return std::string("not an InputError: ") + e.what();
+    }
+    return "no exception";
+  };
+  const std::string archive = ".small_grid_field.tmp16523-0/";
+  const std::string as_found = error(found);
+  BOOST_TEST(as_found.rfind(found.string() + ": record '" + archive + ";ata/2' is named '" + archive +
+                            "data/2' in its local header", 0) == 0, as_found);
+  std::ifstream in(found, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  const auto at = bytes.rfind("/;ata/2");
+  BOOST_TEST_REQUIRE(at != std::string::npos);
+  bytes[at + 1] = 'd';
+  const fs::path repaired = dir.path / "repaired.pt";
+  std::ofstream(repaired, std::ios::binary) << bytes;
+  const std::string crc = error(repaired);
+  BOOST_TEST(crc == repaired.string() + ": record '" + archive +
+                        "code/__torch__/___torch_mangle_7.py' fails its CRC-32 check (the file is damaged)", crc);
 }
 
 BOOST_AUTO_TEST_CASE(tool_exits_2_on_bad_input) {

@@ -13,6 +13,7 @@
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/check.h"
 #include "vc3d/common/input_error.h"
+#include "vc3d/common/zip_archive_check.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -30,6 +31,8 @@ at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
 torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path))
     throw InputError(path.string() + ": checkpoint not found");
+  // libtorch checks no CRC-32 and can crash on damaged TorchScript code records: check first.
+  check_zip_archive(path);
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path.string());
