@@ -460,7 +460,7 @@ PointsExperiment run_points_experiment(
     const PointsRunOptions& base, int baseline_steps,
     const std::function<std::filesystem::path(const std::string& run)>& checkpoint_for,
     const std::function<void(const std::string& run, const EpochRecord&)>& on_epoch,
-    const std::function<void(const PointsExperimentRun&)>& on_run) {
+    const std::function<void(const PointsExperimentRun&)>& on_run, const ParallelHooks& parallel) {
   const auto start = Clock::now();
   vc3d::common::require(baseline_steps >= 0, "baseline.steps", baseline_steps, ">= 0");
   PointsExperiment experiment;
@@ -474,7 +474,8 @@ PointsExperiment run_points_experiment(
       std::function<void(const EpochRecord&)> progress;
       if (on_epoch) progress = [&](const EpochRecord& r) { on_epoch(name, r); };
       experiment.runs.push_back(
-          {variant, loss, run_points_training(o, checkpoint_for ? checkpoint_for(name) : std::filesystem::path(), progress)});
+          {variant, loss,
+           run_points_training(o, checkpoint_for ? checkpoint_for(name) : std::filesystem::path(), progress, parallel)});
       if (on_run) on_run(experiment.runs.back());
     }
   // Mean-shape baselines from the clean training clouds, evaluated like the models.

@@ -1,5 +1,6 @@
 # The training tools data-parallel on localhost (checkpoints compared by the worker's compare):
-#   1. vc3d-points train --nproc 2 trains the model of one process (same global batch and seed);
+#   1. vc3d-points train --nproc 2 trains the model of one process (same global batch and seed),
+#      and vc3d-points experiment --nproc 2 trains it as its clean Chamfer run;
 #   2. vc3d-nerf train --nproc 2 likewise, and a 2-rank run resumed with 1 and with 2 ranks
 #      continues that run (a constant learning rate, so that stopping at step 2 and resuming to 3
 #      is the run to 3);
@@ -40,6 +41,15 @@ set(points ${BIN}/vc3d-points train --config ${SOURCE}/configs/points.yaml --dat
 run("vc3d-points on 1 rank" ${points} --output-dir ${WORK}/points1)
 run("vc3d-points --nproc 2" ${points} --nproc 2 --output-dir ${WORK}/points2)
 same("vc3d-points, 2 ranks against 1" ${WORK}/points2/checkpoint.pt ${WORK}/points1/checkpoint.pt 1e-3 vc3d_optimizer)
+# The experiment on 2 ranks: its clean Chamfer run is the single training above, and rank 0 alone
+# writes the experiment's table.
+list(TRANSFORM points REPLACE "^train$" "experiment" OUTPUT_VARIABLE experiment)
+run("vc3d-points experiment --nproc 2" ${experiment} --set baseline.steps=2 --nproc 2 --output-dir ${WORK}/experiment2)
+if(NOT EXISTS ${WORK}/experiment2/table.md)
+  message(FATAL_ERROR "vc3d-points experiment --nproc 2 wrote no table.md")
+endif()
+same("vc3d-points experiment, clean_chamfer on 2 ranks against train on 1" ${WORK}/experiment2/clean_chamfer/checkpoint.pt
+     ${WORK}/points1/checkpoint.pt 1e-3 vc3d_optimizer)
 
 # 2. NeRF: the fast recipe at 24x24 with a small grid.
 set(nerf ${BIN}/vc3d-nerf train --config ${SOURCE}/configs/nerf_lego_fast.yaml --data ${LEGO}

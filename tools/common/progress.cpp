@@ -7,9 +7,10 @@
 
 namespace vc3d::tools {
 
-Progress::Progress(std::string label, std::size_t total)
+Progress::Progress(std::string label, std::size_t total, std::size_t start)
     : label_(std::move(label)),
       total_(total),
+      start_steps_(start),
       tty_(::isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()),
       last_(start_) {}
@@ -26,13 +27,14 @@ void Progress::update(std::size_t done, const std::string& message) {
   last_ = now;
   last_decile_ = decile;
   char line[256];
+  const double here = done > start_steps_ ? double(done - start_steps_) : 0.0;  // steps of this run
+  const double rate = elapsed > 0 ? here / elapsed : 0.0;
   if (total_) {
-    const double eta = done ? elapsed * (double(total_) / done - 1.0) : 0.0;
+    const double eta = rate > 0 && total_ > done ? double(total_ - done) / rate : 0.0;
     std::snprintf(line, sizeof line, "%s: %zu/%zu (%3.0f%%) %.1fs elapsed, %.3g/s, eta %.1fs", label_.c_str(),
-                  done, total_, 100.0 * done / total_, elapsed, elapsed > 0 ? done / elapsed : 0.0, eta);
+                  done, total_, 100.0 * done / total_, elapsed, rate, eta);
   } else {
-    std::snprintf(line, sizeof line, "%s: %zu done, %.1fs elapsed, %.3g/s", label_.c_str(), done, elapsed,
-                  elapsed > 0 ? done / elapsed : 0.0);
+    std::snprintf(line, sizeof line, "%s: %zu done, %.1fs elapsed, %.3g/s", label_.c_str(), done, elapsed, rate);
   }
   std::cerr << (tty_ ? "\r\033[K" : "") << line << (message.empty() ? "" : "  ") << message
             << (tty_ ? "" : "\n") << std::flush;

@@ -10,8 +10,9 @@ namespace vc3d::tools {
 
 class Progress {
  public:
-  /// `label` prefixes every line; `total` is the number of steps (0: unknown).
-  Progress(std::string label, std::size_t total);
+  /// `label` prefixes every line; `total` is the number of steps (0: unknown); `start` the steps
+  /// done before this run (a resumed training), left out of the rate and the ETA.
+  Progress(std::string label, std::size_t total, std::size_t start = 0);
   /// Reports `done` steps finished, with an optional message (e.g. "loss 0.012").
   void update(std::size_t done, const std::string& message = "");
   /// Ends the line.
@@ -19,7 +20,7 @@ class Progress {
 
  private:
   std::string label_;
-  std::size_t total_;
+  std::size_t total_, start_steps_;
   bool tty_;
   std::chrono::steady_clock::time_point start_, last_;
   int last_decile_ = -1;

@@ -53,11 +53,10 @@ int main(int argc, char** argv) {
   experiment->add_option("--data", exp_data, "cube dataset folder (vc3d-cubes output)")->required();
   vc3d::tools::DataParallelOptions parallel;
   vc3d::tools::add_data_parallel_options(*train, parallel);
+  vc3d::tools::add_data_parallel_options(*experiment, parallel);
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const bool is_train = train->parsed();
-    if (is_train) {
-      if (const auto code = vc3d::tools::launch_ranks_if_requested(parallel, argc, argv)) return *code;
-    }
+    if (const auto code = vc3d::tools::launch_ranks_if_requested(parallel, argc, argv)) return *code;
     vc3d::tools::CommonOptions& opts = is_train ? train_opts : exp_opts;
     vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts);
@@ -83,10 +82,9 @@ int main(int argc, char** argv) {
         throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string());
       before = vl::read_points_checkpoint(checkpoint).history;  // a corrupt one is bad input (exit 2)
     }
-    // Data-parallel ranks (a world of one without launch variables; `experiment` runs alone):
-    // every rank trains on its share of each batch, rank 0 alone writes the run folder.
-    vc3d::learning::ProcessGroup group =
-        is_train ? vc3d::tools::join_process_group(parallel) : vc3d::learning::ProcessGroup();
+    // Data-parallel ranks (a world of one without launch variables): every rank trains on its
+    // share of each batch, rank 0 alone writes the run folder.
+    vc3d::learning::ProcessGroup group = vc3d::tools::join_process_group(parallel);
     vl::ParallelHooks hooks;
     if (group.distributed()) {
       hooks.rank = group.rank();
@@ -121,6 +119,10 @@ int main(int argc, char** argv) {
         pts::write_run(opts.output_dir, o, r, grid_views);
         std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
                   << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
+      } else if (!group.is_root()) {
+        vl::run_points_experiment(o, baseline_steps, {}, {}, {}, hooks);
+        group.barrier();
+        return 0;
       } else {
         std::map<std::string, pts::RunLog> logs;
         const auto experiment = vl::run_points_experiment(
@@ -136,7 +138,9 @@ int main(int argc, char** argv) {
               ro.variant = run.variant;
               ro.train.loss = run.loss;
               pts::write_run(opts.output_dir / vl::run_name(run.variant, run.loss), ro, run.result, grid_views);
-            });
+            },
+            hooks);
+        group.barrier();
         pts::write_experiment(opts.output_dir, o, experiment);
         std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
       }

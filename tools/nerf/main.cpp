@@ -167,7 +167,8 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   std::cerr << "vc3d-nerf train: " << trainer.field().describe() << ", " << train.images.size(0)
             << " views " << train.width << "x" << train.height << ", sampler "
             << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
-  vc3d::tools::Progress progress("train", static_cast<std::size_t>(recipe.train.max_steps));
+  vc3d::tools::Progress progress("train", static_cast<std::size_t>(recipe.train.max_steps),
+                                 static_cast<std::size_t>(trainer.steps_done()));
   hooks.on_progress = [&](const rn::TrainingProgress& p) {
     const double psnr = -10 * std::log10(p.loss);
     nlohmann::json entry = {{"step", p.step},

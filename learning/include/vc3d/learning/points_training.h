@@ -218,11 +218,13 @@ const PointsExperimentRun& find_run(const PointsExperiment& experiment, CubeVari
 /// Runs the four trainings of `base` (variant and loss replaced), each checkpointed at
 /// checkpoint_for(run name) when that function is given, and the mean-shape baselines (clean
 /// training clouds, `baseline_steps` Adam steps). `on_epoch(run name, record)` follows each
-/// training, `on_run` sees each finished run. Throws std::invalid_argument for bad options.
+/// training, `on_run` sees each finished run. `parallel` trains every run data-parallel, as
+/// run_points_training does (every process calls this; give the callbacks on rank 0 only).
+/// Throws std::invalid_argument for bad options.
 PointsExperiment run_points_experiment(
     const PointsRunOptions& base, int baseline_steps,
     const std::function<std::filesystem::path(const std::string& run)>& checkpoint_for = {},
     const std::function<void(const std::string& run, const EpochRecord&)>& on_epoch = {},
-    const std::function<void(const PointsExperimentRun&)>& on_run = {});
+    const std::function<void(const PointsExperimentRun&)>& on_run = {}, const ParallelHooks& parallel = {});
 
 }  // namespace vc3d::learning
