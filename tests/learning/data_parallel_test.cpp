@@ -247,9 +247,12 @@ BOOST_AUTO_TEST_CASE(ranks_that_disagree_fail_together) {
   const auto dir = temp_dir("mismatch");
   const auto result = vl::launch_local_ranks(
       {"train", "--mismatch", "1", "--steps", "1"}, launch(2));
-  // Both ranks see the disagreement in the consistency check and exit 1 on their own.
-  BOOST_TEST(result.rank_exit_codes[0] == 1);
+  // Both ranks see the disagreement in the consistency check and exit 1 on their own, unless the
+  // launcher stops the slower one first (SIGTERM, 143) once the other has failed.
+  for (const int code : result.rank_exit_codes) BOOST_TEST((code == 1 || code == 143), "rank exit code " << code);
   BOOST_TEST(result.exit_code == 1);
+  BOOST_TEST_REQUIRE(result.failed_rank >= 0);
+  BOOST_TEST(result.rank_exit_codes[std::size_t(result.failed_rank)] == 1);
   BOOST_TEST(result.seconds < 20);
   std::filesystem::remove_all(dir);
 }
