@@ -22,7 +22,8 @@ set(VC3D_GEOMETRY_SOURCES
   src/reference_reconstruction.cpp
   src/cgal_poisson.cpp
   src/pcl_reconstruction.cpp
-  src/reconstruct.cpp)
+  src/reconstruct.cpp
+  src/reconstruct_memory.cpp)
 vc3d_add_library(geometry
   SOURCES ${VC3D_GEOMETRY_SOURCES}
   PUBLIC Eigen3::Eigen vc3d::common

@@ -11,8 +11,9 @@ vc3d_add_library(learning
     src/cube_dataset.cpp
     src/image_to_points.cpp
     src/points_training.cpp
-  PUBLIC torch
-  PRIVATE vc3d::common vc3d::geometry vc3d::rendering OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+    src/points_memory.cpp
+  PUBLIC vc3d::common torch
+  PRIVATE vc3d::geometry vc3d::rendering OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json
     nanoflann::nanoflann)
 # The shared nanoflann wrapper (vc3d/detail/kd_tree.h), private to the libraries.
 target_include_directories(vc3d_learning PRIVATE ${PROJECT_SOURCE_DIR}/common/private)

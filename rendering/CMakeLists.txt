@@ -33,6 +33,7 @@ vc3d_add_library(rendering
     src/nerf/scene_transform.cpp
     src/nerf/trainer.cpp
     src/nerf/training_loop.cpp
+    src/nerf/memory_estimate.cpp
   PUBLIC vc3d::common torch
   PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 target_include_directories(vc3d_rendering PRIVATE ${OpenCV_INCLUDE_DIRS})

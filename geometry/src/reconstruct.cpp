@@ -11,6 +11,7 @@
 
 #include "kd_tree.h"
 #include "vc3d/geometry/point_io.h"
+#include "vc3d/geometry/reconstruct_memory.h"
 
 namespace vc3d::geometry {
 namespace {
@@ -77,6 +78,12 @@ bool owns(const Prepared& p, Eigen::Index i) { return p.owned.empty() || p.owned
 
 PointBins make_bins(const Grid3& grid, const ReconstructOptions& options) {
   return PointBins(grid.origin, options.bin_voxels * grid.voxel_size);
+}
+
+// Refuses what cannot fit, now that the points MLS keeps (or the reference method reads) are
+// known, before their normals, constraints, bricks and mesh are allocated.
+void require_memory_for(const Prepared& p, const ReconstructOptions& options) {
+  require_reconstruct_memory(options, p.input_points, p.cloud.has_normals(), p.cloud.points.rows());
 }
 
 // Estimates normals when missing, flips inward ones, and records both.
@@ -360,6 +367,7 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     p.cloud = input;
     p.input_points = input.points.rows();
     set_bounds(p, lo, hi);
+    require_memory_for(p, options);
     orient(p, options, clock);
     r.normals_estimated = p.estimated;
     r.normals_flipped = p.flipped;
@@ -386,6 +394,7 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
   }
   if (!p.binned) p.cloud = input;
   p.mls_points = p.cloud.points.rows();
+  require_memory_for(p, options);
   orient(p, options, clock);
   mls_from_prepared(p, grid, options, progress, clock, r);
   return r;
@@ -693,6 +702,7 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   }
   if (p.mls_points < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
+  require_memory_for(p, options);
   orient(p, options, clock);
   mls_from_prepared(p, grid, options, progress, clock, r, share);
   return r;

@@ -334,6 +334,7 @@ CubeDatasetMeta read_cube_meta(const std::filesystem::path& dir) {
   meta.num_cubes = count("num_cubes", 1, 100000);
   meta.views_per_cube = count("views_per_cube", 1, 1000);
   meta.image_size = count("image_size", 8, 4096);
+  if (opt.contains("points_per_view")) meta.points_per_view = count("points_per_view", 1, 10000000);
   return meta;
 }
 

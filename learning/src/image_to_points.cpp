@@ -38,7 +38,7 @@ PointDecoder parse_point_decoder(const std::string& name) {
   throw std::invalid_argument("model.decoder is '" + name + "'; expected fc or folding");
 }
 
-ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o) {
+void validate(const ImageToPointsOptions& o) {
   using vc3d::common::require;
   require(o.image_size >= 16 && o.image_size % 16 == 0 && o.image_size <= 1024, "model.image_size", o.image_size,
           "a multiple of 16 in 16..1024");
@@ -47,6 +47,10 @@ ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o
   require(o.num_points >= 1 && o.num_points <= 100000, "model.num_points", o.num_points, "1..100000");
   require(o.decoder == PointDecoder::fc || o.decoder == PointDecoder::folding, "model.decoder",
           static_cast<int>(o.decoder), "PointDecoder::fc or PointDecoder::folding");
+}
+
+ImageToPointsImpl::ImageToPointsImpl(const ImageToPointsOptions& o) : options_(o) {
+  validate(o);
   namespace nn = torch::nn;
   encoder_ = nn::Sequential();
   int in = 3, out = o.channels;

@@ -26,6 +26,7 @@
 #include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/f_score.h"
 #include "vc3d/learning/hausdorff_distance.h"
+#include "vc3d/learning/points_memory.h"
 
 namespace vc3d::learning {
 namespace {
@@ -415,9 +416,17 @@ void validate(const PointsRunOptions& o) {
                   static_cast<int>(o.variant), "CubeVariant::clean or CubeVariant::noisy");
   vc3d::common::require(o.checkpoint_every >= 1, "checkpoint_every", o.checkpoint_every, ">= 1");
   validate(o.train);
-  ImageToPoints model(o.model);  // validates the architecture
+  validate(o.model);
   split_cubes(list_cubes(o.data_dir, CubeVariant::clean), o.split);
-  read_cube_meta(o.data_dir);
+  const CubeDatasetMeta meta = read_cube_meta(o.data_dir);
+  // A batch or a model that cannot fit is refused before the data and the weights are allocated.
+  common::MemoryEstimate e =
+      estimate_points_memory(o.model, o.train.batch_size, std::int64_t(o.split.train_cubes) * meta.views_per_cube,
+                             std::int64_t(o.split.eval_cubes) * meta.views_per_cube, meta.points_per_view);
+  e.what = "train.batch_size = " + std::to_string(o.train.batch_size) + " with model.image_size = " +
+           std::to_string(o.model.image_size) + ", channels = " + std::to_string(o.model.channels) +
+           ", num_points = " + std::to_string(o.model.num_points) + ", decoder = " + to_string(o.model.decoder);
+  common::require_memory(e);
 }
 
 PointsRunResult run_points_training(const PointsRunOptions& o, const std::filesystem::path& checkpoint,

@@ -4,6 +4,7 @@
 #include "surface_run.h"
 #include "tool_main.h"
 #include "vc3d/geometry/point_io.h"
+#include "vc3d/geometry/reconstruct_memory.h"
 
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
@@ -51,6 +52,9 @@ int main(int argc, char** argv) {
     std::optional<g::TriangleMesh> ref;
     if (!reference.empty()) ref = g::read_mesh(reference);
     const g::PointStream header(in);  // checks the file before any work (non-PLY formats: read whole)
+    // What the reconstruction will need, from the point count: refused here, before anything is
+    // written, when it exceeds the available memory.
+    g::require_reconstruct_memory(options, header.size(), header.has_normals());
     // Inputs and options are valid: claim the folder (lock, --overwrite rule, config.yaml).
     if (world.rank == 0) vc3d::tools::begin_run(opts, config);
     if (world.rank == 0)

@@ -96,6 +96,8 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
   if (max_minutes_flag > 0) recipe.loop.max_minutes = max_minutes_flag;
+  // A step or a validation render that cannot fit is refused before any data is read.
+  vc3d::tools::nerf::require_training_memory(recipe);
   // Data-parallel ranks (a world of one without launch variables): every rank trains, rank 0
   // alone writes the run folder.
   vc3d::learning::ProcessGroup group = vc3d::tools::join_process_group(parallel);
@@ -222,6 +224,7 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   LoadedModel model = load_model(recipe, checkpoint);
   const rn::BlenderSplit test =
       rn::load_capture_split(data, "test", vc3d::tools::nerf::capture_options(recipe, max_views, model.scene)).views;
+  vc3d::tools::nerf::require_render_memory(recipe, std::int64_t(test.width) * test.height);
   vc3d::tools::begin_run(opts, config);
   const std::int64_t V = test.images.size(0);
   vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
@@ -270,20 +273,21 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
 }
 
 // A command that reads weights and no data: threads set, recipe read and checked, the model
-// loaded, then the run folder claimed.
+// loaded (and, for `render`, the memory of an orbit frame checked), then the run folder claimed.
 std::pair<NerfRecipe, LoadedModel> start_model_run(const vc3d::tools::CommonOptions& opts,
-                                                   const fs::path& checkpoint) {
+                                                   const fs::path& checkpoint, bool render = false) {
   vc3d::tools::configure_threads(opts.threads);
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
+  if (render) vc3d::tools::nerf::require_render_memory(recipe, std::int64_t(recipe.data.width) * recipe.data.height);
   LoadedModel model = load_model(recipe, checkpoint);
   vc3d::tools::begin_run(opts, config);
   return {std::move(recipe), std::move(model)};
 }
 
 int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views) {
-  auto [recipe, model] = start_model_run(opts, checkpoint);
+  auto [recipe, model] = start_model_run(opts, checkpoint, /*render=*/true);
   vr::OrbitOptions orbit;
   orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
   orbit.radius = recipe.orbit_radius;

@@ -139,4 +139,18 @@ torch::Tensor background_tensor(const NerfRecipe& recipe) {
                        torch::kFloat);
 }
 
+void require_training_memory(const NerfRecipe& recipe) {
+  common::MemoryEstimate e =
+      rn::estimate_training_memory(recipe.field, recipe.sampler, recipe.occupancy, recipe.train.batch_size);
+  e.what = "training.batch_size = " + std::to_string(recipe.train.batch_size);
+  common::require_memory(e);
+  if (recipe.n_val_views > 0) require_render_memory(recipe, std::int64_t(recipe.data.width) * recipe.data.height);
+}
+
+void require_render_memory(const NerfRecipe& recipe, std::int64_t rays) {
+  common::MemoryEstimate e = rn::estimate_render_memory(recipe.field, recipe.sampler, recipe.loop.render_chunk, rays);
+  e.what = "renderer.chunk_size = " + std::to_string(recipe.loop.render_chunk);
+  common::require_memory(e);
+}
+
 }  // namespace vc3d::tools::nerf

@@ -46,4 +46,13 @@ rendering::nerf::CaptureOptions capture_options(
 /// The background colour as a (3) tensor.
 torch::Tensor background_tensor(const NerfRecipe& recipe);
 
+/// Refuses a recipe whose training step (training.batch_size rays, all ranks together) or
+/// validation render (renderer.chunk_size, when training.n_val_views > 0) would need more memory
+/// than is available: throws vc3d::InputError naming the key, its value and the estimate
+/// (rendering/nerf/memory_estimate.h). Tools call it before reading any data.
+void require_training_memory(const NerfRecipe& recipe);
+
+/// The same for rendering images of `rays` rays in chunks of renderer.chunk_size.
+void require_render_memory(const NerfRecipe& recipe, std::int64_t rays);
+
 }  // namespace vc3d::tools::nerf

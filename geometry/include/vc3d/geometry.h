@@ -14,3 +14,4 @@
 #include "vc3d/geometry/reference_reconstruction.h"
 #include "vc3d/geometry/mesh_quality.h"
 #include "vc3d/geometry/reconstruct.h"
+#include "vc3d/geometry/reconstruct_memory.h"

@@ -8,5 +8,6 @@
 #include "vc3d/learning/cube_dataset.h"
 #include "vc3d/learning/image_to_points.h"
 #include "vc3d/learning/points_training.h"
+#include "vc3d/learning/points_memory.h"
 #include "vc3d/learning/data_parallel.h"
 #include "vc3d/learning/local_launch.h"

@@ -6,6 +6,7 @@
 
 #include "vc3d/common/check.h"
 #include "vc3d/rendering/nerf/inverse_cdf.h"
+#include "vc3d/rendering/nerf/memory_estimate.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
 #include "vc3d/rendering/rays.h"
@@ -216,6 +217,11 @@ NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& 
                                      const NerfSamplerOptions& sampler, const OccupancyGrid* grid,
                                      const torch::Tensor& background, std::int64_t chunk) {
   TORCH_CHECK(chunk >= 1, "render_rays_chunked: chunk must be >= 1");
+  if (const auto f = field_options(field); f && origins.size(0) > 0) {
+    common::MemoryEstimate e = estimate_render_memory(*f, sampler, chunk, origins.size(0));
+    e.what = "render chunk = " + std::to_string(chunk) + " rays";
+    common::require_memory(e);
+  }
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> rgb, opacity, depth;
   NerfRenderResult out;

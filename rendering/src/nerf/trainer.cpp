@@ -142,6 +142,13 @@ NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSampler
   validate(options_);
   validate(sampler_);
   if (!field_) throw std::invalid_argument("NerfTrainer: field is null");
+  // A batch that cannot fit is refused here, before the first step allocates it.
+  if (const auto f = field_options(*field_)) {
+    common::MemoryEstimate e =
+        estimate_training_memory(*f, sampler_, grid, options_.batch_size / options_.world_size);
+    e.what = "TrainOptions.batch_size = " + std::to_string(options_.batch_size);
+    common::require_memory(e);
+  }
   if (sampler_.type == SamplerType::occupancy && !grid)
     throw std::invalid_argument("NerfTrainer: the 'occupancy' sampler needs occupancy-grid options");
   if (grid) grid_.emplace(*grid);

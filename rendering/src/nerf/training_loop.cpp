@@ -37,6 +37,14 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
                              const TrainingHooks& hooks) {
   validate(options);
   if (validation && validation->cameras.empty()) validation = nullptr;
+  // The validation renders' memory, checked before the first step rather than at the first
+  // validation.
+  if (const auto f = field_options(trainer.field()); f && validation) {
+    common::MemoryEstimate e = estimate_render_memory(*f, trainer.sampler(), options.render_chunk,
+                                                      std::int64_t(validation->width) * validation->height);
+    e.what = "TrainingLoopOptions.render_chunk = " + std::to_string(options.render_chunk);
+    common::require_memory(e);
+  }
   trainer.synchronize(hooks.synchronize);
   const std::filesystem::path last = checkpoint_dir / "checkpoint.pt";
   auto save = [&](const std::filesystem::path& path) {

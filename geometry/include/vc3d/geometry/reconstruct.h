@@ -91,7 +91,9 @@ using ReconstructProgress = std::function<void(const std::string& stage, std::in
 /// Reconstructs a surface from `cloud` (normals are estimated and oriented when it has none).
 /// MLS runs in bricks of options.brick_cells: its memory is the constraints, one brick and the
 /// mesh, never the dense grid.
-/// Throws std::invalid_argument for bad input or options, std::runtime_error when a stage fails.
+/// Throws std::invalid_argument for bad input or options, std::runtime_error when a stage fails,
+/// vc3d::InputError when its estimated memory (estimate_reconstruct_memory with the points MLS
+/// keeps, reconstruct_memory.h) exceeds the available memory, before normals and MLS.
 Reconstruction reconstruct(const PointCloud& cloud, const ReconstructOptions& options = {},
                            const ReconstructProgress& progress = {});
 
@@ -103,6 +105,8 @@ void validate(const ReconstructOptions& options);
 /// OFF, OBJ). Binary PLY is read in chunks, in two passes (bounding box, then binning), so a scan
 /// larger than memory works when its representatives fit; other formats are read whole. Equal
 /// to reconstruct(read_points(path), options) for MLS; the reference methods read the file whole.
+/// Refuses an estimate beyond the available memory as reconstruct does, once the points MLS
+/// keeps are known (after the binning pass).
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
                                 const ReconstructProgress& progress = {});
 

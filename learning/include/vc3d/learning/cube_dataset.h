@@ -76,6 +76,7 @@ struct CubeDatasetMeta {
   int num_cubes = 100;      // cubes generated
   int views_per_cube = 16;  // views per cube
   int image_size = 256;     // rendered image side, pixels
+  int points_per_view = 1024;  // points per cloud (1024 in files written without the key)
 };
 
 /// Reads DIR/meta.json. Throws vc3d::InputError (a std::runtime_error) naming the file when it

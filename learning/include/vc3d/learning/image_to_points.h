@@ -31,6 +31,10 @@ struct ImageToPointsOptions {
   PointDecoder decoder = PointDecoder::fc;  // the point decoder
 };
 
+/// Throws std::invalid_argument naming the first option out of range (what the constructor
+/// checks first).
+void validate(const ImageToPointsOptions& options);
+
 /// images (B, 3, S, S) in [0, 1] -> points (B, P, 3) in camera coordinates (docs/conventions.md).
 /// The output is offset by a `center` buffer (3,), set from the training data's mean centroid
 /// with set_center(), so the network learns shapes around the typical object position.

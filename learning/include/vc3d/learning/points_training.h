@@ -170,7 +170,8 @@ struct PointsRunOptions {
 /// Checks every option and that the data set at data_dir can make the split, reading no more
 /// than its folder names and meta.json: what run_points_training() checks before it trains.
 /// Throws std::invalid_argument for a bad option, vc3d::InputError for a missing data set or a
-/// missing or corrupt meta.json.
+/// missing or corrupt meta.json, or when the training's estimated memory (estimate_points_memory,
+/// points_memory.h) exceeds the available memory.
 void validate(const PointsRunOptions& options);
 
 /// What one training run returns: the history, the final model's predictions on the

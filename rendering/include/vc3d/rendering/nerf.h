@@ -8,6 +8,7 @@
 #include "vc3d/rendering/nerf/grid_encoding.h"
 #include "vc3d/rendering/nerf/harmonic_embedding.h"
 #include "vc3d/rendering/nerf/inverse_cdf.h"
+#include "vc3d/rendering/nerf/memory_estimate.h"
 #include "vc3d/rendering/nerf/nerf_renderer.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"

@@ -89,6 +89,7 @@ class HarmonicMlpField : public RadianceField {
   torch::Tensor density(const torch::Tensor& points) override;
   FieldOutput forward(const torch::Tensor& points, const torch::Tensor& directions) override;
   std::string describe() const override;
+  const HarmonicMlpOptions& options() const { return options_; }
 
  private:
   torch::Tensor trunk(const torch::Tensor& points);

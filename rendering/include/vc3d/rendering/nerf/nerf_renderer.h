@@ -67,6 +67,8 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
                              bool training, c10::optional<at::Generator> generator = c10::nullopt);
 
 /// Inference in chunks of `chunk` rays (no gradient): rgb (R, 3), opacity, depth concatenated.
+/// Throws vc3d::InputError, before rendering, when its estimated memory (estimate_render_memory,
+/// memory_estimate.h) exceeds the available memory.
 NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& origins,
                                      const torch::Tensor& directions,
                                      const NerfSamplerOptions& sampler, const OccupancyGrid* grid,

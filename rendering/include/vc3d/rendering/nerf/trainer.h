@@ -18,6 +18,7 @@
 #include <torch/types.h>
 
 #include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/memory_estimate.h"
 #include "vc3d/rendering/nerf/nerf_renderer.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 #include "vc3d/rendering/nerf/scene_transform.h"
@@ -88,7 +89,9 @@ struct StepStats {
 class NerfTrainer {
  public:
   /// pixels (N, 3) target colours, origins (N, 3) and unit directions (N, 3): all training rays,
-  /// float32, world frame. `grid` set for the "occupancy" sampler. Throws std::invalid_argument.
+  /// float32, world frame. `grid` set for the "occupancy" sampler. Throws std::invalid_argument,
+  /// and vc3d::InputError when a step's estimated memory (estimate_training_memory of this
+  /// process's batch_size / world_size rays) exceeds the available memory.
   NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
               const std::optional<OccupancyGridOptions>& grid, const TrainOptions& options,
               torch::Tensor pixels, torch::Tensor origins, torch::Tensor directions,

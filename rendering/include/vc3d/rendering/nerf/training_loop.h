@@ -72,7 +72,9 @@ double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int
 /// the time budget, writing checkpoints under `checkpoint_dir`; validates on `validation` when
 /// given (PSNR at validation steps and at the end). Returns how it ended; a signal ends it with
 /// a checkpoint written and summary.interrupted set (the caller exits as it should).
-/// Throws std::invalid_argument for bad options, std::runtime_error when a write fails.
+/// Throws std::invalid_argument for bad options, std::runtime_error when a write fails,
+/// vc3d::InputError (before the first step) when a validation render's estimated memory
+/// (estimate_render_memory with render_chunk) exceeds the available memory.
 TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& checkpoint_dir,
                              const TrainingLoopOptions& options,
                              const BlenderSplit* validation = nullptr,
