@@ -467,7 +467,6 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, P
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   for_each_chunk(stream, range, "read-bounds", progress, [&](const PointCloud& chunk) {
-    if (chunk.points.rows() == 0) return;
     lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
     hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
   });
@@ -536,57 +535,50 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
   // every process): each point goes to every process that keeps it; `use` gets what arrives,
   // with the points' indices in the file.
   const std::int64_t rounds = std::max<std::int64_t>(1, ((n + share.count - 1) / share.count + kChunk - 1) / kChunk);
-  const auto exchange_kept = [&](const char* stage,
-                                 const std::function<void(const PointCloud&, const std::vector<std::int64_t>&)>& use) {
-    stream.seek(mine.first);
-    std::int64_t at = mine.first;
-    for (std::int64_t round = 0; round < rounds; ++round) {
-      const std::int64_t take = std::min(kChunk, mine.end - at);
-      PointCloud chunk;
-      if (take > 0) chunk = stream.read(take);
-      if (chunk.points.rows() != std::max<std::int64_t>(take, 0))
-        throw std::runtime_error("reconstruct: the point stream ended at point " + std::to_string(at) + " of " +
-                                 std::to_string(n));
+  const auto exchange_kept = [&](const char* stage, const std::function<void(const std::vector<Routed>&)>& use) {
+    std::int64_t at = mine.first, rounds_done = 0;
+    const auto route = [&](const PointCloud& chunk) {
       std::vector<std::vector<char>> outgoing(std::size_t(share.count));
       for (Eigen::Index i = 0; i < chunk.points.rows(); ++i) {
         const std::int64_t c = index_of(chunk.points(i, axis), cell);
-        Routed r{{chunk.points(i, 0), chunk.points(i, 1), chunk.points(i, 2)},
-                 {chunk.normals(i, 0), chunk.normals(i, 1), chunk.normals(i, 2)},
-                 at + i};
+        const Routed r{{chunk.points(i, 0), chunk.points(i, 1), chunk.points(i, 2)},
+                       {chunk.normals(i, 0), chunk.normals(i, 1), chunk.normals(i, 2)},
+                       at + i};
+        const char* bytes = reinterpret_cast<const char*>(&r);
         for (int q = 0; q < share.count; ++q)
-          if (c >= keep_first[std::size_t(q)] && c < keep_end[std::size_t(q)]) {
-            const char* bytes = reinterpret_cast<const char*>(&r);
+          if (c >= keep_first[std::size_t(q)] && c < keep_end[std::size_t(q)])
             outgoing[std::size_t(q)].insert(outgoing[std::size_t(q)].end(), bytes, bytes + sizeof(Routed));
-          }
       }
       at += chunk.points.rows();
+      ++rounds_done;
       const std::vector<char> incoming = share.exchange(outgoing);
-      const Eigen::Index m = Eigen::Index(incoming.size() / sizeof(Routed));
-      PointCloud got;
-      got.points.resize(m, 3);
-      got.normals.resize(m, 3);
-      std::vector<std::int64_t> indices(static_cast<std::size_t>(m));
-      for (Eigen::Index i = 0; i < m; ++i) {
-        Routed r;
-        std::memcpy(&r, incoming.data() + std::size_t(i) * sizeof(Routed), sizeof(Routed));
-        for (int a = 0; a < 3; ++a) {
-          got.points(i, a) = r.x[a];
-          got.normals(i, a) = r.n[a];
-        }
-        indices[std::size_t(i)] = r.index;
+      std::vector<Routed> got(incoming.size() / sizeof(Routed));
+      std::memcpy(got.data(), incoming.data(), got.size() * sizeof(Routed));
+      if (!got.empty()) use(got);
+    };
+    for_each_chunk(stream, mine, stage, progress, route);
+    while (rounds_done < rounds) route(PointCloud{});  // this process's range ran out first
+  };
+  // The points and normals of routed records.
+  const auto cloud_of = [](const std::vector<Routed>& records) {
+    PointCloud cloud;
+    cloud.points.resize(Eigen::Index(records.size()), 3);
+    cloud.normals.resize(Eigen::Index(records.size()), 3);
+    for (std::size_t i = 0; i < records.size(); ++i)
+      for (int a = 0; a < 3; ++a) {
+        cloud.points(Eigen::Index(i), a) = records[i].x[a];
+        cloud.normals(Eigen::Index(i), a) = records[i].n[a];
       }
-      if (m > 0) use(got, indices);
-      if (progress) progress(stage, at - mine.first, mine.end - mine.first);
-    }
+    return cloud;
   };
   p.input_points = n;
   if (bin) {
     // Fixed-point bins: the representatives do not depend on the order the points arrive in.
     PointBins bins = make_bins(grid, options);
     share.points_kept = 0;
-    exchange_kept("read-bin", [&](const PointCloud& got, const std::vector<std::int64_t>&) {
-      share.points_kept += got.points.rows();
-      bins.add(got);
+    exchange_kept("read-bin", [&](const std::vector<Routed>& got) {
+      share.points_kept += std::int64_t(got.size());
+      bins.add(cloud_of(got));
     });
     BinnedCloud b = bins.representatives();
     p.owned.assign(b.keys.size(), 0);
@@ -607,29 +599,11 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
     }
   }
   // Sparser than the grid: the raw points of the slab and halo, in file order.
-  std::vector<PointCloud> parts;
-  std::vector<std::pair<std::int64_t, std::int64_t>> order;  // (index in the file, row in `parts`)
-  std::int64_t total = 0;
-  exchange_kept("read", [&](const PointCloud& got, const std::vector<std::int64_t>& indices) {
-    for (std::size_t i = 0; i < indices.size(); ++i) order.emplace_back(indices[i], total + std::int64_t(i));
-    total += got.points.rows();
-    parts.push_back(got);
-  });
-  Points points(total, 3), normals(total, 3);
-  std::int64_t next = 0;
-  for (const PointCloud& part : parts) {
-    points.middleRows(next, part.points.rows()) = part.points;
-    normals.middleRows(next, part.points.rows()) = part.normals;
-    next += part.points.rows();
-  }
-  parts.clear();
-  std::sort(order.begin(), order.end());
-  p.cloud.points.resize(total, 3);
-  p.cloud.normals.resize(total, 3);
-  for (std::int64_t i = 0; i < total; ++i) {
-    p.cloud.points.row(i) = points.row(order[std::size_t(i)].second);
-    p.cloud.normals.row(i) = normals.row(order[std::size_t(i)].second);
-  }
+  std::vector<Routed> kept;
+  exchange_kept("read", [&](const std::vector<Routed>& got) { kept.insert(kept.end(), got.begin(), got.end()); });
+  std::sort(kept.begin(), kept.end(), [](const Routed& a, const Routed& b) { return a.index < b.index; });
+  p.cloud = cloud_of(kept);
+  const std::int64_t total = std::int64_t(kept.size());
   share.points_kept = total;
   p.owned.assign(std::size_t(total), 0);
   for (Eigen::Index i = 0; i < total; ++i) p.owned[std::size_t(i)] = owned_cell(index_of(p.cloud.points(i, axis), 1.0));
