@@ -9,34 +9,13 @@
 #include <boost/test/unit_test.hpp>
 
 #include "vc3d/common/input_error.h"
+#include "test_files.h"
 
 namespace vm = vc3d::common;
 
 namespace {
 
-// Sets VC3D_MEMORY_LIMIT_BYTES for a scope and restores what was there.
-class LimitGuard {
- public:
-  explicit LimitGuard(const char* value) {
-    if (const char* old = std::getenv(vm::kMemoryLimitVariable)) old_ = old, had_ = true;
-    if (value)
-      ::setenv(vm::kMemoryLimitVariable, value, 1);
-    else
-      ::unsetenv(vm::kMemoryLimitVariable);
-  }
-  ~LimitGuard() {
-    if (had_)
-      ::setenv(vm::kMemoryLimitVariable, old_.c_str(), 1);
-    else
-      ::unsetenv(vm::kMemoryLimitVariable);
-  }
-  LimitGuard(const LimitGuard&) = delete;
-  LimitGuard& operator=(const LimitGuard&) = delete;
-
- private:
-  std::string old_;
-  bool had_ = false;
-};
+using LimitGuard = vc3d::testing::MemoryLimit;  // VC3D_MEMORY_LIMIT_BYTES for a scope
 
 std::string refusal(const std::string& what, std::int64_t bytes, const std::string& detail) {
   try {

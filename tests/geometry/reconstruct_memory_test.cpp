@@ -14,6 +14,7 @@
 #include <boost/test/unit_test.hpp>
 
 #include "test_util.h"
+#include "test_files.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/geometry/ply_io.h"
 #include "vc3d/geometry/reconstruct_memory.h"
@@ -23,17 +24,8 @@ using namespace vc3d::geometry;
 
 namespace {
 
-struct Limit {
-  explicit Limit(const char* bytes) { ::setenv("VC3D_MEMORY_LIMIT_BYTES", bytes, 1); }
-  ~Limit() { ::unsetenv("VC3D_MEMORY_LIMIT_BYTES"); }
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using vc3d::testing::read_text;
+using Limit = vc3d::testing::MemoryLimit;
 
 constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
 

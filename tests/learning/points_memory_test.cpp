@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "vc3d/common/input_error.h"
+#include "test_files.h"
 #include "vc3d/learning/points_memory.h"
 #include "vc3d/learning/points_training.h"
 
@@ -21,17 +22,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using vc3d::testing::read_text;
+using Limit = vc3d::testing::MemoryLimit;
+
 fs::path temp_dir(const std::string& name) {
   auto d = fs::temp_directory_path() / ("vc3d_points_memory_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   return d;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // configs/points.yaml's model.
@@ -44,11 +41,6 @@ vl::ImageToPointsOptions shipped(vl::PointDecoder decoder) {
   o.decoder = decoder;
   return o;
 }
-
-struct Limit {
-  explicit Limit(const char* bytes) { ::setenv("VC3D_MEMORY_LIMIT_BYTES", bytes, 1); }
-  ~Limit() { ::unsetenv("VC3D_MEMORY_LIMIT_BYTES"); }
-};
 
 constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
 

@@ -23,11 +23,14 @@
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
 #include "vc3d/learning/points_training.h"
+#include "test_files.h"
 
 namespace vl = vc3d::learning;
 namespace vt = vc3d::testing;
 
 namespace {
+
+using vc3d::testing::read_text;
 
 std::filesystem::path temp_dir(const std::string& name) {
   auto d = std::filesystem::temp_directory_path() / ("vc3d_training_test_" + name + "_" + std::to_string(::getpid()));
@@ -78,11 +81,6 @@ int wait_exit(pid_t pid) {
   int status = 0;
   ::waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 int run(const std::string& cmd) {

@@ -13,6 +13,7 @@
 #include "config.h"
 #include "fixture.h"
 #include "nerf_recipe.h"
+#include "test_files.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/rendering/nerf.h"
 
@@ -22,28 +23,18 @@ using vc3d::testing::TempDir;
 
 namespace {
 
+using vc3d::testing::read_text;
+using Limit = vc3d::testing::MemoryLimit;
+
 vc3d::tools::nerf::NerfRecipe shipped(const std::string& name) {
   auto config = vc3d::tools::Config::from_file(fs::path(VC3D_SOURCE_DIR) / "configs" / name);
   return vc3d::tools::nerf::read_recipe(config);
 }
 
-// Sets VC3D_MEMORY_LIMIT_BYTES for a scope.
-struct Limit {
-  explicit Limit(const char* bytes) { ::setenv("VC3D_MEMORY_LIMIT_BYTES", bytes, 1); }
-  ~Limit() { ::unsetenv("VC3D_MEMORY_LIMIT_BYTES"); }
-};
-
 std::int64_t numel(rn::RadianceField& field) {
   std::int64_t n = 0;
   for (const auto& p : field.parameters()) n += p.numel();
   return n;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;

@@ -18,6 +18,7 @@
 #include "config.h"
 #include "fixture.h"
 #include "nerf_recipe.h"
+#include "test_files.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/rendering/nerf.h"
 
@@ -26,6 +27,8 @@ namespace fs = std::filesystem;
 using vc3d::testing::TempDir;
 
 namespace {
+
+using vc3d::testing::read_text;
 
 struct Fixture {
   TempDir dir{"vc3d_nerf_fixture"};
@@ -73,11 +76,6 @@ int wait_exit(pid_t pid) {
   int status = 0;
   ::waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 torch::Tensor flat_parameters(rn::RadianceField& f) {

@@ -1,0 +1,45 @@
+#pragma once
+// Helpers the test suites share for files and the environment: a whole text file, and
+// VC3D_MEMORY_LIMIT_BYTES set for a scope.
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+namespace vc3d::testing {
+
+/// The whole file as text (empty when it cannot be opened).
+inline std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// Sets VC3D_MEMORY_LIMIT_BYTES (vc3d/common/memory_budget.h) to `bytes`, or unsets it for
+/// nullptr, for the guard's scope, and restores what was there.
+class MemoryLimit {
+ public:
+  explicit MemoryLimit(const char* bytes) {
+    if (const char* old = std::getenv(kVariable)) old_ = old, had_ = true;
+    if (bytes)
+      ::setenv(kVariable, bytes, 1);
+    else
+      ::unsetenv(kVariable);
+  }
+  ~MemoryLimit() {
+    if (had_)
+      ::setenv(kVariable, old_.c_str(), 1);
+    else
+      ::unsetenv(kVariable);
+  }
+  MemoryLimit(const MemoryLimit&) = delete;
+  MemoryLimit& operator=(const MemoryLimit&) = delete;
+
+ private:
+  static constexpr const char* kVariable = "VC3D_MEMORY_LIMIT_BYTES";
+  std::string old_;
+  bool had_ = false;
+};
+
+}  // namespace vc3d::testing
