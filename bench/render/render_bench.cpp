@@ -47,11 +47,11 @@ struct VolSdfBox : vr::Field {
   std::shared_ptr<vr::BoxSdf> box = std::make_shared<vr::BoxSdf>(std::array<double, 3>{0, 0, 0},
                                                                  std::array<double, 3>{1.75, 1.75, 1.75});
   double beta = 0.05;
-  vr::FieldOutput forward(const vr::RayBundle& rays) override {
-    const auto s = box->forward(rays.sample_points);
+  vr::FieldOutput forward(const vr::FieldSamples& samples) override {
+    const auto s = box->forward(samples.points);
     const auto a = torch::where(s > 0, 0.5 * torch::exp(-s.clamp_min(0) / beta),
                                 1 - 0.5 * torch::exp(s.clamp_max(0) / beta));
-    return {a / beta, rays.sample_points.abs().clamp(0.02, 0.98)};
+    return {a / beta, samples.points.abs().clamp(0.02, 0.98)};
   }
 };
 

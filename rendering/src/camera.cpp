@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "vc3d/common/check.h"
+
 namespace vc3d::rendering {
 namespace {
 
@@ -24,9 +26,8 @@ std::string vec_str(const Vec3& v) {
 }
 
 void check_image_size(ImageSize size, const char* who) {
-  if (size.width <= 0 || size.height <= 0)
-    throw std::invalid_argument(std::string(who) + ": image_size " + std::to_string(size.width) +
-                                "x" + std::to_string(size.height) + " must be positive");
+  common::require(size.width > 0 && size.height > 0, std::string(who) + ": image_size",
+                  std::to_string(size.width) + "x" + std::to_string(size.height), "positive");
 }
 
 }  // namespace
@@ -50,17 +51,14 @@ void check_camera(const PerspectiveCamera& camera) {
     throw std::invalid_argument("camera.T must be a (3,) tensor");
   if (!camera.R.is_floating_point() || camera.R.scalar_type() != camera.T.scalar_type())
     throw std::invalid_argument("camera.R and camera.T must share one floating dtype");
-  if (!(camera.focal_length[0] > 0) || !(camera.focal_length[1] > 0))
-    throw std::invalid_argument("camera.focal_length (" + std::to_string(camera.focal_length[0]) +
-                                ", " + std::to_string(camera.focal_length[1]) +
-                                ") must be positive");
+  common::require(camera.focal_length[0] > 0 && camera.focal_length[1] > 0, "camera.focal_length",
+                  vec_str({camera.focal_length[0], camera.focal_length[1], 0}), "positive (x, y)");
   check_image_size(camera.image_size, "camera");
 }
 
 PerspectiveCamera look_at(const Vec3& eye, const Vec3& at, const Vec3& up, double focal,
                           ImageSize image_size) {
-  if (!(focal > 0))
-    throw std::invalid_argument("look_at: focal " + std::to_string(focal) + " must be positive");
+  common::require(focal > 0, "look_at: focal", focal, "> 0");
   check_image_size(image_size, "look_at");
   const Vec3 forward = sub(at, eye);
   const double fn = norm(forward);
@@ -91,12 +89,8 @@ PerspectiveCamera look_at(const Vec3& eye, const Vec3& at, const Vec3& up, doubl
 }
 
 std::vector<PerspectiveCamera> orbit_cameras(const OrbitOptions& options) {
-  if (options.n_views <= 0)
-    throw std::invalid_argument("orbit_cameras: n_views " + std::to_string(options.n_views) +
-                                " must be positive");
-  if (!(options.radius > 0))
-    throw std::invalid_argument("orbit_cameras: radius " + std::to_string(options.radius) +
-                                " must be positive");
+  common::require(options.n_views > 0, "OrbitOptions.n_views", options.n_views, "> 0");
+  common::require(options.radius > 0, "OrbitOptions.radius", options.radius, "> 0");
   std::vector<PerspectiveCamera> cameras;
   cameras.reserve(options.n_views);
   const double two_pi = 2.0 * M_PI;
@@ -125,9 +119,8 @@ PerspectiveCamera camera_from_blender(const torch::Tensor& c2w, double camera_an
   }
   if (!c2w.is_floating_point())
     throw std::invalid_argument("camera_from_blender: c2w must have a floating dtype");
-  if (!(camera_angle_x > 0 && camera_angle_x < M_PI))
-    throw std::invalid_argument("camera_from_blender: camera_angle_x " +
-                                std::to_string(camera_angle_x) + " must lie in (0, pi)");
+  common::require(camera_angle_x > 0 && camera_angle_x < M_PI,
+                  "camera_from_blender: camera_angle_x", camera_angle_x, "in (0, pi)");
   check_image_size(image_size, "camera_from_blender");
   const torch::Tensor m = c2w.detach().to(torch::kCPU);
   const torch::Tensor rot = m.index({torch::indexing::Slice(0, 3), torch::indexing::Slice(0, 3)});

@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "vc3d/rendering/compositing.h"
+#include "vc3d/common/check.h"
 
 namespace vc3d::rendering {
 namespace {
@@ -22,11 +22,9 @@ void check_points(const torch::Tensor& points, const char* who) {
 }  // namespace
 
 BoxSdf::BoxSdf(const std::array<double, 3>& center, const std::array<double, 3>& side_lengths) {
-  for (int i = 0; i < 3; ++i) {
-    if (!(side_lengths[i] > 0))
-      throw std::invalid_argument("BoxSdf: side_lengths[" + std::to_string(i) + "] = " +
-                                  std::to_string(side_lengths[i]) + " must be positive");
-  }
+  for (int i = 0; i < 3; ++i)
+    common::require(side_lengths[i] > 0, "BoxSdf.side_lengths[" + std::to_string(i) + "]",
+                    side_lengths[i], "> 0");
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   side_lengths_ = register_parameter(
       "side_lengths", vec({side_lengths[0], side_lengths[1], side_lengths[2]}));
@@ -43,9 +41,7 @@ torch::Tensor BoxSdf::forward(const torch::Tensor& points) {
 }
 
 SphereSdf::SphereSdf(const std::array<double, 3>& center, double radius) {
-  if (!(radius > 0))
-    throw std::invalid_argument("SphereSdf: radius " + std::to_string(radius) +
-                                " must be positive");
+  common::require(radius > 0, "SphereSdf.radius", radius, "> 0");
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   radius_ = register_parameter("radius", vec({radius}));
 }
@@ -57,9 +53,8 @@ torch::Tensor SphereSdf::forward(const torch::Tensor& points) {
 }
 
 TorusSdf::TorusSdf(const std::array<double, 3>& center, const std::array<double, 2>& radii) {
-  if (!(radii[0] > 0) || !(radii[1] > 0))
-    throw std::invalid_argument("TorusSdf: radii (" + std::to_string(radii[0]) + ", " +
-                                std::to_string(radii[1]) + ") must both be positive");
+  common::require(radii[0] > 0, "TorusSdf.radii[0] (major)", radii[0], "> 0");
+  common::require(radii[1] > 0, "TorusSdf.radii[1] (minor)", radii[1], "> 0");
   center_ = register_parameter("center", vec({center[0], center[1], center[2]}));
   radii_ = register_parameter("radii", vec({radii[0], radii[1]}));
 }
@@ -92,24 +87,24 @@ torch::Tensor sdf_optical_depth(const torch::Tensor& sdf, double alpha, double b
 SdfVolume::SdfVolume(std::shared_ptr<SdfShape> shape, SdfVolumeOptions options)
     : shape_(std::move(shape)), options_(options) {
   if (!shape_) throw std::invalid_argument("SdfVolume: shape is null");
-  if (!(options_.alpha > 0 && options_.alpha <= 1))
-    throw std::invalid_argument("SdfVolume: alpha " + std::to_string(options_.alpha) +
-                                " must lie in (0, 1]");
-  if (!(options_.beta > 0))
-    throw std::invalid_argument("SdfVolume: beta " + std::to_string(options_.beta) +
-                                " must be positive");
+  common::require(options_.alpha > 0 && options_.alpha <= 1, "SdfVolumeOptions.alpha",
+                  options_.alpha, "in (0, 1]");
+  common::require(options_.beta > 0, "SdfVolumeOptions.beta", options_.beta, "> 0");
   register_module("sdf", shape_);
   feature_ = register_parameter(
       "feature", vec({options_.feature[0], options_.feature[1], options_.feature[2]}));
 }
 
-FieldOutput SdfVolume::forward(const RayBundle& rays) {
-  check_ray_bundle(rays);
-  TORCH_CHECK(rays.sample_points.defined(), "SdfVolume: the ray bundle has no samples");
-  const torch::Tensor& points = rays.sample_points;  // (R, S, 3)
+FieldOutput SdfVolume::forward(const FieldSamples& samples) {
+  const torch::Tensor& points = samples.points;  // (N, 3)
+  check_points(points, "SdfVolume");
+  TORCH_CHECK(samples.deltas.defined() && samples.deltas.sizes() == points.sizes().slice(0, 1),
+              "SdfVolume: its density depends on the sampling; deltas must be ",
+              points.sizes().slice(0, 1), ", got ",
+              samples.deltas.defined() ? c10::str(samples.deltas.sizes()) : "undefined");
   const auto dtype = points.scalar_type();
-  const torch::Tensor sdf = shape_->forward(points);  // (R, S)
-  const torch::Tensor deltas = deltas_from_lengths(rays.sample_lengths).to(dtype);
+  const torch::Tensor sdf = shape_->forward(points);  // (N)
+  const torch::Tensor deltas = samples.deltas.to(dtype);
   const torch::Tensor od = sdf_optical_depth(sdf, options_.alpha, options_.beta);
   FieldOutput out;
   // sigma = -log(1 - a) / delta; a zero-length segment gets density 0.

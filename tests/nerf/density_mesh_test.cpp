@@ -28,8 +28,8 @@ class BallField : public rn::RadianceField {
     const auto c = torch::tensor({0.1f, -0.2f, 0.05f});
     return 50 * (1 + torch::tanh((0.5 - (p - c).norm(2, -1)) / 0.02));
   }
-  rn::FieldOutput forward(const torch::Tensor& p, const torch::Tensor&) override {
-    return {density(p), torch::zeros({p.size(0), 3})};
+  vc3d::rendering::FieldOutput forward(const vc3d::rendering::FieldSamples& s) override {
+    return {density(s.points), torch::zeros({s.points.size(0), 3})};
   }
   std::string describe() const override { return "ball"; }
 };

@@ -1,5 +1,6 @@
 // Inverse-CDF sampling, packed marching and packed compositing against slow references; dense
-// and packed compositing of the same samples agree on values and gradients.
+// and packed compositing of the same samples, and the dense and packed renderers of one field,
+// agree on values and gradients.
 #include <cmath>
 #include <vector>
 
@@ -9,9 +10,14 @@
 #include "vc3d/rendering/compositing.h"
 #include "vc3d/rendering/nerf/inverse_cdf.h"
 #include "vc3d/rendering/nerf/packed_compositing.h"
+#include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/nerf_renderer.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
+#include "vc3d/rendering/sdf_scene.h"
+#include "vc3d/rendering/volume_renderer.h"
 
 namespace rn = vc3d::rendering::nerf;
+namespace vr = vc3d::rendering;
 using vc3d::testing::all_close;
 
 BOOST_AUTO_TEST_SUITE(sampling)
@@ -167,13 +173,83 @@ BOOST_AUTO_TEST_CASE(dense_and_packed_rendering_agree_on_values_and_gradients) {
   BOOST_TEST(all_close(by_rgb(packed_rgb), by_rgb(dense_rgb), 1e-12));
 }
 
+// One field interface, one stratified sampler: the course's volume renderer (dense RayBundle,
+// StratifiedSampler) and the NeRF renderer's stratified sampler (packed) render the same grid
+// field to the same colour, opacity and depth, with the same gradients in its parameters. The
+// rays leave the field's box before max_depth, so the last sample's delta (the course's 1e10,
+// the packed layout's max_depth - t) meets zero density either way.
+BOOST_AUTO_TEST_CASE(dense_and_packed_renderers_agree_on_one_field) {
+  torch::manual_seed(8);
+  rn::GridFieldOptions g;
+  g.grid.n_levels = 4;
+  g.grid.log2_table_size = 10;
+  g.grid.max_resolution = 32;
+  g.init_scale = 0.5;
+  g.aabb = {-1, -1, -1, 1, 1, 1};
+  rn::GridField field(g);
+  const int R = 6, S = 24;
+  vr::RayBundle rays;
+  rays.origins = torch::randn({R, 3});
+  rays.origins = 2.5 * rays.origins / rays.origins.norm(2, 1, true);
+  const auto towards = 0.3 * torch::randn({R, 3}) - rays.origins;
+  rays.directions = towards / towards.norm(2, 1, true);
+  rn::NerfSamplerOptions packed;
+  packed.type = rn::SamplerType::stratified;
+  packed.n_pts_per_ray = S;
+  packed.min_depth = 0.5;
+  packed.max_depth = 5.0;
+  const vr::StratifiedSampler dense(S, packed.min_depth, packed.max_depth);
+  const auto white = torch::ones({3});
+  vr::RenderOptions options;
+  options.white_background = true;
+  auto parameters_gradient = [&](const torch::Tensor& loss) {
+    field.zero_grad();
+    loss.backward();
+    return field.named_parameters()["table"].grad().clone();
+  };
+  // Deterministic samples (inference), then jittered ones from equal generators (training).
+  const auto a = vr::render(field, dense, rays, options);
+  const auto b =
+      rn::render_rays(field, rays.origins, rays.directions, packed, nullptr, white, false);
+  BOOST_TEST(all_close(a.color, b.rgb, 1e-5));
+  BOOST_TEST(all_close(a.opacity, b.opacity, 1e-5));
+  BOOST_TEST(all_close(a.depth, b.depth, 1e-4));
+  BOOST_TEST(a.opacity.max().item<float>() > 0.2f);  // the field is visible, not empty
+  const auto probe = torch::rand({R, 3});
+  options.sampling = {true, at::detail::createCPUGenerator(3)};
+  const auto at = vr::render(field, dense, rays, options);
+  const auto ga = parameters_gradient((at.color * probe).sum());
+  const auto bt = rn::render_rays(field, rays.origins, rays.directions, packed, nullptr, white,
+                                  true, at::detail::createCPUGenerator(3));
+  BOOST_TEST(all_close(at.color, bt.rgb, 1e-5));
+  BOOST_TEST(!all_close(at.color, a.color, 1e-4));  // the jitter moved the samples
+  const auto gb = parameters_gradient((bt.rgb * probe).sum());
+  BOOST_TEST(ga.abs().sum().item<double>() > 0);
+  BOOST_TEST(all_close(ga, gb, 1e-5, 1e-4));
+}
+
+// The course's SDF volume is a Field whose density depends on the sampling: without deltas it
+// refuses to guess.
+BOOST_AUTO_TEST_CASE(sdf_volume_needs_deltas) {
+  vr::SdfVolume box(std::make_shared<vr::SphereSdf>(std::array<double, 3>{0, 0, 0}, 1.0));
+  vr::FieldSamples samples{torch::zeros({4, 3}), torch::zeros({4, 3}), torch::Tensor()};
+  BOOST_CHECK_THROW(box.forward(samples), c10::Error);
+  samples.deltas = torch::full({4}, 0.1);
+  const auto out = box.forward(samples);
+  // At the centre s = -1: optical depth log 2 + 1 / beta over delta 0.1.
+  BOOST_TEST(all_close(out.density, torch::full({4}, (std::log(2.0) + 20.0) / 0.1), 1e-5));
+  BOOST_TEST(out.color.sizes() == torch::IntArrayRef({4, 3}));
+}
+
 BOOST_AUTO_TEST_CASE(bad_options_are_rejected) {
   BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 4}), torch::zeros({2, 4}), 3, true), c10::Error);
   BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 5}), torch::zeros({2, 4}), 0, true), std::invalid_argument);
   rn::MarchOptions m;
   m.step_size = 0;
   BOOST_CHECK_THROW(rn::validate(m), std::invalid_argument);
-  BOOST_CHECK_THROW(rn::uniform_samples(2, 3.0, 2.0, 4), std::invalid_argument);
+  BOOST_CHECK_THROW(rn::pack_dense(torch::zeros({2, 4}), torch::zeros({2, 3})), c10::Error);
+  BOOST_CHECK_THROW(rn::pack_dense(torch::zeros({2, 4}), torch::ones({2, 4}), torch::zeros({4})),
+                    c10::Error);
 }
 
 BOOST_AUTO_TEST_SUITE_END()

@@ -77,22 +77,23 @@ BOOST_AUTO_TEST_CASE(volume_density_gives_each_sample_the_course_opacity) {
   auto sphere = std::make_shared<vr::SphereSdf>(std::array<double, 3>{0, 0, 0}, 1.0);
   vr::SdfVolume volume(sphere);
   volume.to(torch::kDouble);
-  vr::RayBundle rays;
-  rays.origins = torch::tensor({{0.0, 0.0, -3.0}}, torch::kDouble);
-  rays.directions = torch::tensor({{0.0, 0.0, 1.0}}, torch::kDouble);
-  rays.sample_lengths = torch::tensor({{1.0, 1.9, 2.0, 2.0, 2.6, 4.5}}, torch::kDouble);
-  rays.sample_points = rays.origins.unsqueeze(1) + rays.sample_lengths.unsqueeze(-1) * rays.directions.unsqueeze(1);
-  const auto out = volume.forward(rays);
-  const auto deltas = vr::deltas_from_lengths(rays.sample_lengths);
-  const auto s = (rays.sample_lengths - 3.0).abs() - 1.0;
+  const auto lengths = torch::tensor({1.0, 1.9, 2.0, 2.0, 2.6, 4.5}, torch::kDouble);
+  const auto origin = torch::tensor({0.0, 0.0, -3.0}, torch::kDouble);
+  const auto direction = torch::tensor({0.0, 0.0, 1.0}, torch::kDouble);
+  vr::FieldSamples samples;
+  samples.points = origin + lengths.unsqueeze(-1) * direction;
+  samples.directions = direction.expand({6, 3});
+  samples.deltas = vr::deltas_from_lengths(lengths.unsqueeze(0)).squeeze(0);
+  const auto out = volume.forward(samples);
+  const auto s = (lengths - 3.0).abs() - 1.0;
   const auto expected = vr::sdf_optical_depth(s, 1.0, 0.05);
-  const auto od = out.density * deltas;
-  BOOST_TEST(od[0][2].item<double>() == 0.0);  // zero-length segment
+  const auto od = out.density * samples.deltas;
+  BOOST_TEST(od[2].item<double>() == 0.0);  // zero-length segment
   const auto keep = torch::tensor({0, 1, 3, 4, 5});
-  BOOST_TEST(all_close(od.index_select(1, keep), expected.index_select(1, keep), 1e-9, 1e-9));
+  BOOST_TEST(all_close(od.index_select(0, keep), expected.index_select(0, keep), 1e-9, 1e-9));
   // Rainbow colour: clamp(|p - c|, 0.02, 0.98).
-  BOOST_TEST(all_close(out.color[0][0], torch::tensor({0.02, 0.02, 0.98}, torch::kDouble), 1e-12));
-  BOOST_TEST(all_close(out.color[0][4], torch::tensor({0.02, 0.02, 0.4}, torch::kDouble), 1e-12));
+  BOOST_TEST(all_close(out.color[0], torch::tensor({0.02, 0.02, 0.98}, torch::kDouble), 1e-12));
+  BOOST_TEST(all_close(out.color[4], torch::tensor({0.02, 0.02, 0.4}, torch::kDouble), 1e-12));
 }
 
 BOOST_AUTO_TEST_SUITE_END()

@@ -18,18 +18,21 @@ using vc3d::testing::all_close;
 
 namespace {
 
-// Density 1e10 from ray length `distance` on, colour constant: an opaque slab facing every ray.
+// Density 1e10 from distance `distance` from the origin on, colour constant: for rays from the
+// origin (rays_from_origin), an opaque wall at ray length `distance`. Counts its calls and the
+// samples of the largest call.
 struct SlabField : vr::Field {
   double distance;
-  std::int64_t max_rays_seen = 0, calls = 0;
+  std::int64_t max_samples_seen = 0, calls = 0;
   explicit SlabField(double d) : distance(d) {}
-  vr::FieldOutput forward(const vr::RayBundle& rays) override {
-    max_rays_seen = std::max(max_rays_seen, rays.size());
+  vr::FieldOutput forward(const vr::FieldSamples& samples) override {
+    const auto n = samples.points.size(0);
+    max_samples_seen = std::max(max_samples_seen, n);
     ++calls;
+    const auto r = samples.points.norm(2, -1);
     vr::FieldOutput out;
-    out.density = (rays.sample_lengths >= distance - 1e-9).to(rays.sample_lengths.scalar_type()) * 1e10;
-    out.color = torch::tensor({0.2, 0.4, 0.6}, rays.sample_points.options())
-                    .expand({rays.size(), rays.sample_lengths.size(1), 3});
+    out.density = (r >= distance - 1e-5).to(r.scalar_type()) * 1e10;  // float32 norms
+    out.color = torch::tensor({0.2, 0.4, 0.6}, samples.points.options()).expand({n, 3});
     return out;
   }
 };
@@ -39,6 +42,12 @@ vr::RayBundle random_rays(std::int64_t n, torch::Dtype dtype = torch::kFloat) {
   rays.origins = torch::randn({n, 3}, dtype);
   auto d = torch::randn({n, 3}, dtype);
   rays.directions = d / d.norm(2, 1, true);
+  return rays;
+}
+
+vr::RayBundle rays_from_origin(std::int64_t n) {
+  vr::RayBundle rays = random_rays(n);
+  rays.origins = torch::zeros_like(rays.origins);
   return rays;
 }
 
@@ -56,14 +65,14 @@ BOOST_AUTO_TEST_CASE(opaque_slab_depth_equals_its_distance) {
   const vr::StratifiedSampler sampler(41, 0.0, 4.0);  // samples every 0.1
   for (double d : {0.0, 1.5, 3.2}) {
     SlabField slab(d);
-    const auto out = vr::render(slab, sampler, random_rays(64));
+    const auto out = vr::render(slab, sampler, rays_from_origin(64));
     BOOST_TEST(all_close(out.depth, torch::full({64}, d), 1e-5));
     BOOST_TEST(all_close(out.opacity, torch::ones({64}), 1e-6));
     BOOST_TEST(all_close(out.color, torch::tensor({0.2f, 0.4f, 0.6f}).expand({64, 3}), 1e-6));
   }
   // Off the sample grid, the depth is the first sample at or behind the slab.
   SlabField slab(1.53);
-  const auto out = vr::render(slab, sampler, random_rays(8));
+  const auto out = vr::render(slab, sampler, rays_from_origin(8));
   BOOST_TEST(all_close(out.depth, torch::full({8}, 1.6), 1e-5));
 }
 
@@ -132,8 +141,8 @@ BOOST_AUTO_TEST_CASE(chunked_equals_unchunked_and_chunks_bound_the_batch) {
   SlabField slab(1.0);
   vr::RenderOptions small;
   small.chunk_size = 10;
-  vr::render(slab, sampler, random_rays(95), small);
-  BOOST_TEST(slab.max_rays_seen == 10);
+  vr::render(slab, sampler, rays_from_origin(95), small);
+  BOOST_TEST(slab.max_samples_seen == 10 * 32);
   BOOST_TEST(slab.calls == 10);
   small.chunk_size = 0;
   BOOST_CHECK_THROW(vr::render(slab, sampler, random_rays(5), small), std::invalid_argument);
@@ -204,8 +213,9 @@ BOOST_AUTO_TEST_CASE(sdf_parameter_gradients_match_finite_differences) {
 
 BOOST_AUTO_TEST_CASE(bad_field_outputs_are_reported) {
   struct Broken : vr::Field {
-    vr::FieldOutput forward(const vr::RayBundle& rays) override {
-      return {torch::zeros({rays.size()}), torch::zeros({rays.size(), 1, 3})};
+    vr::FieldOutput forward(const vr::FieldSamples& samples) override {
+      const auto n = samples.points.size(0);
+      return {torch::zeros({n, 1}), torch::zeros({n, 1, 3})};
     }
   } broken;
   torch::manual_seed(1);

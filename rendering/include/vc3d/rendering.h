@@ -4,6 +4,7 @@
 
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/compositing.h"
+#include "vc3d/rendering/field.h"
 #include "vc3d/rendering/fit_views.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/image_metrics.h"

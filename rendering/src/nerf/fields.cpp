@@ -10,6 +10,21 @@
 #include "vc3d/rendering/nerf/harmonic_embedding.h"
 
 namespace vc3d::rendering::nerf {
+namespace {
+
+// The points and directions of `samples`, checked: (N, 3) each.
+std::pair<torch::Tensor, torch::Tensor> points_and_directions(const FieldSamples& samples,
+                                                              const char* field) {
+  const auto& p = samples.points;
+  const auto& d = samples.directions;
+  TORCH_CHECK(p.defined() && p.dim() == 2 && p.size(1) == 3, field, ": points must be (N, 3), got ",
+              p.defined() ? c10::str(p.sizes()) : std::string("undefined"));
+  TORCH_CHECK(d.defined() && d.sizes() == p.sizes(), field, ": directions must be ", p.sizes(),
+              ", got ", d.defined() ? c10::str(d.sizes()) : std::string("undefined"));
+  return {p, d};
+}
+
+}  // namespace
 
 void validate(const HarmonicMlpOptions& o) {
   common::require(o.n_harmonic_functions_xyz >= 0, "HarmonicMlpOptions.n_harmonic_functions_xyz",
@@ -88,17 +103,14 @@ torch::Tensor HarmonicMlpField::density(const torch::Tensor& points) {
   return torch::softplus(density_head_->forward(trunk(points))).squeeze(-1);
 }
 
-FieldOutput HarmonicMlpField::forward(const torch::Tensor& points, const torch::Tensor& directions) {
-  TORCH_CHECK(points.dim() == 2 && points.size(1) == 3, "forward: points must be (N, 3), got ",
-              points.sizes());
-  TORCH_CHECK(directions.sizes() == points.sizes(), "forward: directions must be ", points.sizes(),
-              ", got ", directions.sizes());
+FieldOutput HarmonicMlpField::forward(const FieldSamples& samples) {
+  const auto [points, directions] = points_and_directions(samples, "HarmonicMlpField");
   const auto h = trunk(points);
   FieldOutput out;
-  out.sigma = torch::softplus(density_head_->forward(h)).squeeze(-1);
+  out.density = torch::softplus(density_head_->forward(h)).squeeze(-1);
   const auto dir = harmonic_embedding(directions, options_.n_harmonic_functions_dir);
   const auto c = torch::relu(color_hidden_->forward(torch::cat({feature_->forward(h), dir}, -1)));
-  out.rgb = torch::sigmoid(color_out_->forward(c));
+  out.color = torch::sigmoid(color_out_->forward(c));
   return out;
 }
 
@@ -154,15 +166,14 @@ torch::Tensor GridField::density(const torch::Tensor& points) {
   return torch::exp(h.select(1, 0).clamp_max(15.0)) * inside.to(h.scalar_type());
 }
 
-FieldOutput GridField::forward(const torch::Tensor& points, const torch::Tensor& directions) {
-  TORCH_CHECK(directions.sizes() == points.sizes(), "GridField: directions must be ",
-              points.sizes(), ", got ", directions.sizes());
+FieldOutput GridField::forward(const FieldSamples& samples) {
+  const auto [points, directions] = points_and_directions(samples, "GridField");
   auto [h, inside] = geometry(points);
   FieldOutput out;
-  out.sigma = torch::exp(h.select(1, 0).clamp_max(15.0)) * inside.to(h.scalar_type());
+  out.density = torch::exp(h.select(1, 0).clamp_max(15.0)) * inside.to(h.scalar_type());
   const auto sh = spherical_harmonics(directions, options_.sh_degree);
   const auto features = torch::cat({h.narrow(1, 1, options_.geo_features), sh}, -1);
-  out.rgb = torch::sigmoid(color_mlp_->forward(features));
+  out.color = torch::sigmoid(color_mlp_->forward(features));
   return out;
 }
 

@@ -10,6 +10,7 @@
 #include "vc3d/rendering/nerf/packed_compositing.h"
 #include "vc3d/rendering/nerf/ray_marching.h"
 #include "vc3d/rendering/rays.h"
+#include "vc3d/rendering/sampler.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -55,14 +56,14 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
                         samples.offsets.narrow(0, 0, active.size(0));
     torch::Tensor od_a = od.index_select(0, active);
     if (M > 0) {
-      const auto t_mid = 0.5 * (samples.t_starts + samples.t_ends);
       const auto ri = samples.ray_indices;
-      const auto pts = oa.index_select(0, ri) + t_mid.unsqueeze(1) * da.index_select(0, ri);
+      const auto pts =
+          oa.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * da.index_select(0, ri);
       torch::Tensor sigma, rgb;
       if (colour) {
-        auto out = field.forward(pts, da.index_select(0, ri));
-        sigma = out.sigma;
-        rgb = out.rgb;
+        auto out = field.forward({pts, da.index_select(0, ri), samples.t_ends - samples.t_starts});
+        sigma = out.density;
+        rgb = out.color;
       } else {
         sigma = field.density(pts);
         rgb = torch::zeros({M, 3});
@@ -86,15 +87,14 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
   return acc;
 }
 
-// Field evaluation + compositing of packed samples at given positions (M) along the rays.
+// Field evaluation + compositing of packed samples.
 NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
-                       const PackedSamples& samples, const torch::Tensor& positions,
-                       const torch::Tensor& background) {
+                       const PackedSamples& samples, const torch::Tensor& background) {
   const auto ri = samples.ray_indices;
   const auto dirs = d.index_select(0, ri);
-  const auto pts = o.index_select(0, ri) + positions.unsqueeze(1) * dirs;
-  const FieldOutput f = field.forward(pts, dirs);
-  const auto c = composite_packed(f.sigma, f.rgb, samples, background);
+  const auto pts = o.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * dirs;
+  const FieldOutput f = field.forward({pts, dirs, samples.t_ends - samples.t_starts});
+  const auto c = composite_packed(f.density, f.color, samples, background);
   NerfRenderResult out;
   out.rgb = c.rgb;
   out.opacity = c.opacity;
@@ -174,40 +174,39 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
     m.step_size = s.step_size;
     const PackedSamples samples = march_rays(o, d, torch::full({R}, float(s.min_depth)), t_far,
                                              grid->occupied(), jitter, m);
-    NerfRenderResult out =
-        shade(field, o, d, samples, 0.5 * (samples.t_starts + samples.t_ends), bg);
+    NerfRenderResult out = shade(field, o, d, samples, bg);
     out.n_density_samples = extra;
     return out;
   }
 
-  // Stratified intervals tiling [min_depth, max_depth].
-  const PackedSamples coarse = uniform_samples(R, s.min_depth, s.max_depth, s.n_pts_per_ray);
-  const auto width = coarse.t_ends - coarse.t_starts;
-  const auto u = training ? torch::rand({coarse.size()}, generator) : torch::full({coarse.size()}, 0.5f);
-  const auto positions = coarse.t_starts + u * width;
-  if (s.type == SamplerType::stratified) return shade(field, o, d, coarse, positions, bg);
+  // The course's stratified samples (sampler.h), sample k standing for [t_k, t_{k+1}) and the
+  // last for [t_{S-1}, max_depth].
+  const auto t = stratified_lengths(R, {s.n_pts_per_ray, s.min_depth, s.max_depth},
+                                    {training, generator}, o.options());
+  const std::int64_t S = s.n_pts_per_ray;
+  const auto t_far = torch::full({R, 1}, float(s.max_depth));
+  const auto t_next = torch::cat({t.narrow(1, 1, S - 1), t_far}, 1);
+  const PackedSamples coarse = pack_dense(t, t_next, t);
+  if (s.type == SamplerType::stratified) return shade(field, o, d, coarse, bg);
 
   // Hierarchical: coarse weights (no gradient) -> inverse-CDF samples -> union, sorted.
   torch::Tensor weights;
   {
     torch::NoGradGuard guard;
     const auto ri = coarse.ray_indices;
-    const auto pts = o.index_select(0, ri) + positions.unsqueeze(1) * d.index_select(0, ri);
+    const auto pts = o.index_select(0, ri) + coarse.t_samples.unsqueeze(1) * d.index_select(0, ri);
     const auto sigma = field.density(pts);
     weights = composite_packed(sigma, torch::zeros({coarse.size(), 3}), coarse, torch::Tensor())
-                  .weights.view({R, s.n_pts_per_ray});
+                  .weights.view({R, S});
   }
-  const auto edges = torch::cat({coarse.t_starts.view({R, s.n_pts_per_ray}),
-                                 coarse.t_ends.view({R, s.n_pts_per_ray}).narrow(1, s.n_pts_per_ray - 1, 1)},
-                                1);
+  const auto edges = torch::cat({t, t_far}, 1);
   const auto fine = sample_pdf(edges, weights, s.n_importance, !training, generator);
-  const auto all = std::get<0>(torch::cat({positions.view({R, s.n_pts_per_ray}), fine}, 1).sort(1));
+  const auto all = std::get<0>(torch::cat({t, fine}, 1).sort(1));
   const std::int64_t n = all.size(1);
   const auto mids = 0.5 * (all.narrow(1, 1, n - 1) + all.narrow(1, 0, n - 1));
   const auto starts = torch::cat({torch::full({R, 1}, float(s.min_depth)), mids}, 1);
   const auto ends = torch::cat({mids, torch::full({R, 1}, float(s.max_depth))}, 1);
-  const PackedSamples packed = pack_dense(starts, ends);
-  NerfRenderResult out = shade(field, o, d, packed, all.reshape({-1}), bg);
+  NerfRenderResult out = shade(field, o, d, pack_dense(starts, ends, all), bg);
   out.n_density_samples = coarse.size();
   return out;
 }

@@ -20,8 +20,8 @@ CompositeResult composite_packed(const torch::Tensor& sigma, const torch::Tensor
   out.weights = compute_weights_packed(delta, sigma, samples.offsets, initial_optical_depth);
   const auto zeros = torch::zeros({R}, sigma.options());
   out.opacity = zeros.index_add(0, samples.ray_indices, out.weights);
-  const auto t_mid = (0.5 * (samples.t_starts + samples.t_ends)).to(sigma.scalar_type());
-  out.depth = zeros.index_add(0, samples.ray_indices, out.weights * t_mid);
+  out.depth = zeros.index_add(0, samples.ray_indices,
+                              out.weights * sample_positions(samples).to(sigma.scalar_type()));
   out.rgb = torch::zeros({R, 3}, rgb.options())
                 .index_add(0, samples.ray_indices, out.weights.unsqueeze(1) * rgb);
   const auto tau = torch::where(delta > 0, sigma * delta, torch::zeros_like(sigma));

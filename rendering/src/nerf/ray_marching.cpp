@@ -155,24 +155,23 @@ PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& dire
   return out;
 }
 
-PackedSamples uniform_samples(std::int64_t n_rays, double t_min, double t_max, int n_samples) {
-  common::require(n_rays >= 0, "uniform_samples: n_rays", n_rays, ">= 0");
-  common::require(n_samples >= 1, "uniform_samples: n_samples", n_samples, ">= 1");
-  common::require(t_max > t_min, "uniform_samples: t_max", t_max, "> t_min = " + std::to_string(t_min));
-  const auto edges = torch::linspace(t_min, t_max, n_samples + 1, torch::kFloat);
-  const auto starts = edges.narrow(0, 0, n_samples).expand({n_rays, n_samples});
-  const auto ends = edges.narrow(0, 1, n_samples).expand({n_rays, n_samples});
-  return pack_dense(starts, ends);
+torch::Tensor sample_positions(const PackedSamples& samples) {
+  return samples.t_samples.defined() ? samples.t_samples
+                                     : 0.5 * (samples.t_starts + samples.t_ends);
 }
 
-PackedSamples pack_dense(const torch::Tensor& t_starts, const torch::Tensor& t_ends) {
+PackedSamples pack_dense(const torch::Tensor& t_starts, const torch::Tensor& t_ends,
+                         const torch::Tensor& t_samples) {
   TORCH_CHECK(t_starts.dim() == 2 && t_ends.sizes() == t_starts.sizes(),
               "pack_dense: t_starts and t_ends must be (R, S), got ", t_starts.sizes(), " and ",
               t_ends.sizes());
+  TORCH_CHECK(!t_samples.defined() || t_samples.sizes() == t_starts.sizes(),
+              "pack_dense: t_samples must be ", t_starts.sizes(), ", got ", t_samples.sizes());
   const std::int64_t R = t_starts.size(0), S = t_starts.size(1);
   PackedSamples out;
   out.t_starts = t_starts.to(torch::kFloat).contiguous().view({-1});
   out.t_ends = t_ends.to(torch::kFloat).contiguous().view({-1});
+  if (t_samples.defined()) out.t_samples = t_samples.to(torch::kFloat).contiguous().view({-1});
   out.ray_indices = torch::arange(R, torch::kLong).repeat_interleave(S);
   out.offsets = torch::arange(R + 1, torch::kLong) * S;
   out.t_next = R > 0 ? t_ends.select(1, S - 1).to(torch::kFloat).contiguous()

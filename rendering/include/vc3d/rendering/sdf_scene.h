@@ -9,7 +9,7 @@
 #include <torch/nn/module.h>
 #include <torch/types.h>
 
-#include "vc3d/rendering/volume_renderer.h"
+#include "vc3d/rendering/field.h"
 
 namespace vc3d::rendering {
 
@@ -73,14 +73,15 @@ struct SdfVolumeOptions {
 torch::Tensor sdf_optical_depth(const torch::Tensor& sdf, double alpha, double beta);
 
 /// A volume made from an SdfShape. Density sigma_i = -log(1 - a(s(p_i))) / delta_i with
-/// delta_i = deltas_from_lengths(t)_i (the last 1e10), so that sigma_i delta_i = -log(1 - a):
-/// each sample's opacity is a(s) whatever the sampling. Zero-length segments get density 0.
+/// delta_i = FieldSamples::deltas (render() passes deltas_from_lengths(t), the last 1e10), so
+/// that sigma_i delta_i = -log(1 - a): each sample's opacity is a(s) whatever the sampling.
+/// Zero-length segments get density 0; forward() throws c10::Error without deltas.
 /// Parameter "feature" (3,) holds the constant colour.
 class SdfVolume final : public Field {
  public:
   /// Throws std::invalid_argument for a null shape or options out of range.
   SdfVolume(std::shared_ptr<SdfShape> shape, SdfVolumeOptions options = {});
-  FieldOutput forward(const RayBundle& rays) override;
+  FieldOutput forward(const FieldSamples& samples) override;
   SdfShape& shape() { return *shape_; }
   const SdfVolumeOptions& options() const { return options_; }
   torch::Tensor feature_;

@@ -3,31 +3,14 @@
 
 #include <cstdint>
 
-#include <torch/nn/module.h>
 #include <torch/types.h>
 
 #include "vc3d/rendering/camera.h"
+#include "vc3d/rendering/field.h"
 #include "vc3d/rendering/rays.h"
 #include "vc3d/rendering/sampler.h"
 
 namespace vc3d::rendering {
-
-/// What a field returns at the samples of a RayBundle with R rays and S samples each.
-struct FieldOutput {
-  torch::Tensor density;  // (R, S) sigma >= 0 (1 / scene units)
-  torch::Tensor color;    // (R, S, C) emitted colour, C = 3 for RGB, usually in [0, 1]
-};
-
-/// A radiance field: density and colour at sample points seen along ray directions. Derive from
-/// it (it is a torch::nn::Module so parameters register as usual) and implement forward().
-/// forward() receives a sampled bundle: sample_points (R, S, 3), sample_lengths (R, S) and
-/// directions (R, 3) (world frame, unit). Fields that need segment lengths (the course's SDF
-/// density) compute them with deltas_from_lengths(rays.sample_lengths).
-class Field : public torch::nn::Module {
- public:
-  ~Field() override = default;
-  virtual FieldOutput forward(const RayBundle& rays) = 0;
-};
 
 /// Options of render().
 struct RenderOptions {
@@ -51,7 +34,8 @@ struct RenderOutput {
 /// chunks of options.chunk_size rays, so peak memory is set by the chunk, not by R; under
 /// torch::NoGradGuard each chunk's intermediates are freed before the next. With autograd on, the
 /// output is differentiable with respect to the field's parameters.
-/// Weights are compute_weights(deltas_from_lengths(t), sigma) (compositing.h).
+/// The field sees the R x S samples of a chunk flattened (FieldSamples, N = R S) with
+/// deltas = deltas_from_lengths(t); weights are compute_weights(deltas, sigma) (compositing.h).
 /// Throws std::invalid_argument for a malformed bundle or chunk_size <= 0, and
 /// std::runtime_error when the field returns tensors of the wrong shape.
 RenderOutput render(Field& field, const Sampler& sampler, const RayBundle& rays,

@@ -7,8 +7,9 @@
 //   a tiny density MLP and a tiny colour MLP on spherical harmonics of the direction
 //   (Mueller et al. 2022, section 5.4).
 //
-// Frames and units: points and directions in the world frame (scene units); directions unit
-// length. Shapes: points (N, 3), directions (N, 3) -> sigma (N), rgb (N, 3); float32.
+// Both are rendering::Field (field.h): points and directions in the world frame (scene units),
+// directions unit length; (N, 3) each -> density (N), colour (N, 3); float32. Their density does
+// not depend on the sampling: FieldSamples::deltas is not read.
 
 #include <array>
 #include <memory>
@@ -20,23 +21,17 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/types.h>
 
+#include "vc3d/rendering/field.h"
 #include "vc3d/rendering/nerf/grid_encoding.h"
 
 namespace vc3d::rendering::nerf {
 
-/// Density and colour at N points.
-struct FieldOutput {
-  torch::Tensor sigma;  // (N) density, 1 / scene unit, >= 0
-  torch::Tensor rgb;    // (N, 3) colour in [0, 1]
-};
-
-/// A radiance field; a torch::nn::Module so that its parameters train and serialise.
-class RadianceField : public torch::nn::Module {
+/// A Field whose density is a function of position alone, so that it can be queried without
+/// rays (occupancy grids, meshing), and that can describe itself.
+class RadianceField : public Field {
  public:
   /// Density only (N) at points (N, 3); cheaper than forward() where colour is not needed.
   virtual torch::Tensor density(const torch::Tensor& points) = 0;
-  /// Density and colour at points (N, 3) seen along unit directions (N, 3).
-  virtual FieldOutput forward(const torch::Tensor& points, const torch::Tensor& directions) = 0;
   /// A one-line description of the architecture (for logs and checkpoint checks).
   virtual std::string describe() const = 0;
 };
@@ -87,7 +82,7 @@ class HarmonicMlpField : public RadianceField {
  public:
   explicit HarmonicMlpField(const HarmonicMlpOptions& options = {});
   torch::Tensor density(const torch::Tensor& points) override;
-  FieldOutput forward(const torch::Tensor& points, const torch::Tensor& directions) override;
+  FieldOutput forward(const FieldSamples& samples) override;
   std::string describe() const override;
   const HarmonicMlpOptions& options() const { return options_; }
 
@@ -105,7 +100,7 @@ class GridField : public RadianceField {
  public:
   explicit GridField(const GridFieldOptions& options = {});
   torch::Tensor density(const torch::Tensor& points) override;
-  FieldOutput forward(const torch::Tensor& points, const torch::Tensor& directions) override;
+  FieldOutput forward(const FieldSamples& samples) override;
   std::string describe() const override;
   const GridFieldOptions& options() const { return options_; }
 

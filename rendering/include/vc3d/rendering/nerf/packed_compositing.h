@@ -17,7 +17,7 @@ namespace vc3d::rendering::nerf {
 struct CompositeResult {
   torch::Tensor rgb;            // (R, 3) composited colour (background included when given)
   torch::Tensor opacity;        // (R) sum of weights, in [0, 1]
-  torch::Tensor depth;          // (R) sum of w_i * t_mid_i (not normalised by opacity)
+  torch::Tensor depth;          // (R) sum of w_i t_i, t_i = sample_positions (not normalised)
   torch::Tensor weights;        // (M) w_i
   torch::Tensor optical_depth;  // (R) initial optical depth + sum sigma_i delta_i (no gradient)
 };

@@ -1,7 +1,8 @@
 #pragma once
 // Packed ray marching through an occupancy grid (the sampling of Instant-NGP and nerfacc):
 // fixed steps along each ray inside the scene's box, keeping only the steps whose midpoint lies
-// in an occupied cell. Samples of all rays are packed into flat (M) arrays, ray by ray.
+// in an occupied cell. Samples of all rays are packed into flat (M) arrays, ray by ray: the one
+// sample layout of the renderers; R rays of S samples each are its fixed-stride case (pack_dense).
 
 #include <array>
 #include <cstdint>
@@ -11,12 +12,15 @@
 namespace vc3d::rendering::nerf {
 
 /// Samples of R rays packed ray by ray: the samples of ray r are [offsets[r], offsets[r + 1]).
-/// Invariants: ray_indices non-decreasing; t_starts < t_ends; intervals of one ray disjoint and
+/// Sample i stands for the interval [t_starts[i], t_ends[i]) (its delta is the interval's length)
+/// and is evaluated at t_samples[i] inside it (the midpoint where t_samples is undefined).
+/// Invariants: ray_indices non-decreasing; t_starts <= t_ends; intervals of one ray disjoint and
 /// increasing. Distances are along the unit direction (scene units).
 struct PackedSamples {
   torch::Tensor ray_indices;  // (M) int64, the ray of each sample
   torch::Tensor t_starts;     // (M) float32, interval start
   torch::Tensor t_ends;       // (M) float32, interval end
+  torch::Tensor t_samples;    // (M) float32, evaluation point in the interval, or undefined
   torch::Tensor offsets;      // (R + 1) int64
   torch::Tensor t_next;       // (R) float32, where marching stopped (resume point for chunking)
   std::int64_t size() const { return ray_indices.defined() ? ray_indices.size(0) : 0; }
@@ -43,13 +47,12 @@ PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& dire
                          const torch::Tensor& occupied, const torch::Tensor& jitter,
                          const MarchOptions& options);
 
-/// The course's stratified sampler, packed: S intervals [t_min + i d, t_min + (i + 1) d),
-/// d = (t_max - t_min) / S, on each of R rays (they tile [t_min, t_max]). The field is evaluated
-/// at a point inside each interval (jittered in training, the midpoint otherwise).
-/// Throws std::invalid_argument for n_rays < 0, S < 1 or t_max <= t_min.
-PackedSamples uniform_samples(std::int64_t n_rays, double t_min, double t_max, int n_samples);
+/// Where the field is evaluated: samples.t_samples, or the intervals' midpoints (M).
+torch::Tensor sample_positions(const PackedSamples& samples);
 
-/// Packs dense per-ray intervals (R, S) t_starts/t_ends into PackedSamples (S a ray).
-PackedSamples pack_dense(const torch::Tensor& t_starts, const torch::Tensor& t_ends);
+/// Packs R rays of S intervals each, t_starts/t_ends (R, S), evaluated at t_samples (R, S)
+/// (undefined: the midpoints), into PackedSamples.
+PackedSamples pack_dense(const torch::Tensor& t_starts, const torch::Tensor& t_ends,
+                         const torch::Tensor& t_samples = torch::Tensor());
 
 }  // namespace vc3d::rendering::nerf
