@@ -6,6 +6,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/optim/adam.h>
 
+#include "vc3d/common/check.h"
 #include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering {
@@ -13,14 +14,9 @@ namespace vc3d::rendering {
 double fit_views(Field& field, const Sampler& sampler, const std::vector<PosedImage>& views,
                  const FitViewsOptions& options, const FitProgress& progress) {
   if (views.empty()) throw std::invalid_argument("fit_views: no views");
-  if (options.num_epochs <= 0)
-    throw std::invalid_argument("fit_views: num_epochs " + std::to_string(options.num_epochs) +
-                                " must be positive");
-  if (options.batch_size <= 0)
-    throw std::invalid_argument("fit_views: batch_size " + std::to_string(options.batch_size) +
-                                " must be positive");
-  if (!(options.lr > 0))
-    throw std::invalid_argument("fit_views: lr " + std::to_string(options.lr) + " must be positive");
+  common::require(options.num_epochs > 0, "FitViewsOptions.num_epochs", options.num_epochs, "> 0");
+  common::require(options.batch_size > 0, "FitViewsOptions.batch_size", options.batch_size, "> 0");
+  common::require(options.lr > 0, "FitViewsOptions.lr", options.lr, "> 0");
   for (std::size_t i = 0; i < views.size(); ++i) {
     const auto& v = views[i];
     check_camera(v.camera);

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/check.h"
 
 namespace vc3d::rendering {
 namespace {
@@ -160,14 +161,10 @@ void write_png(const std::filesystem::path& path, const torch::Tensor& image) {
 void write_gif(const std::filesystem::path& path, const std::vector<torch::Tensor>& frames,
                const GifOptions& options) {
   if (frames.empty()) throw std::invalid_argument("write_gif: no frames");
-  if (options.delay_cs < 1 || options.delay_cs > 65535) {
-    throw std::invalid_argument("write_gif: delay_cs " + std::to_string(options.delay_cs) +
-                                " must lie in [1, 65535]");
-  }
-  if (options.loop_count < 0 || options.loop_count > 65535) {
-    throw std::invalid_argument("write_gif: loop_count " + std::to_string(options.loop_count) +
-                                " must lie in [0, 65535]");
-  }
+  common::require(options.delay_cs >= 1 && options.delay_cs <= 65535, "GifOptions.delay_cs",
+                  options.delay_cs, "in [1, 65535]");
+  common::require(options.loop_count >= 0 && options.loop_count <= 65535, "GifOptions.loop_count",
+                  options.loop_count, "in [0, 65535]");
   const auto H = frames[0].defined() && frames[0].dim() == 3 ? frames[0].size(0) : -1;
   const auto W = frames[0].defined() && frames[0].dim() == 3 ? frames[0].size(1) : -1;
   for (std::size_t i = 0; i < frames.size(); ++i) {

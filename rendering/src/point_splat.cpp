@@ -6,20 +6,17 @@
 #include <string>
 #include <vector>
 
+#include "vc3d/common/check.h"
+
 namespace vc3d::rendering {
 
 // Written here rather than taken from a library: PyTorch3D's rasteriser is Python/CUDA only and
 // OpenCV has no depth-sorted alpha splatting; the loop below is a few dozen lines.
 torch::Tensor splat_points(const torch::Tensor& points, const torch::Tensor& colors,
                            const PerspectiveCamera& camera, const PointSplatOptions& options) {
-  if (!(options.radius > 0)) {
-    throw std::invalid_argument("splat_points: radius " + std::to_string(options.radius) +
-                                " must be positive");
-  }
-  if (options.points_per_pixel <= 0) {
-    throw std::invalid_argument("splat_points: points_per_pixel " +
-                                std::to_string(options.points_per_pixel) + " must be positive");
-  }
+  common::require(options.radius > 0, "PointSplatOptions.radius", options.radius, "> 0");
+  common::require(options.points_per_pixel > 0, "PointSplatOptions.points_per_pixel",
+                  options.points_per_pixel, "> 0");
   if (!points.defined() || points.dim() != 2 || points.size(1) != 3) {
     throw std::invalid_argument("splat_points: points must be (N, 3)");
   }

@@ -3,6 +3,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "vc3d/common/check.h"
+
 namespace vc3d::rendering {
 
 using torch::indexing::Slice;
@@ -45,10 +47,10 @@ void check_ray_bundle(const RayBundle& rays) {
 }
 
 torch::Tensor get_pixels_from_image(ImageSize image_size, const PerspectiveCamera& camera) {
-  if (image_size.width <= 0 || image_size.height <= 0)
-    throw std::invalid_argument("get_pixels_from_image: image_size " +
-                                std::to_string(image_size.width) + "x" +
-                                std::to_string(image_size.height) + " must be positive");
+  common::require(image_size.width > 0 && image_size.height > 0,
+                  "get_pixels_from_image: image_size",
+                  std::to_string(image_size.width) + "x" + std::to_string(image_size.height),
+                  "positive");
   const auto dtype = camera.R.defined() ? camera.R.scalar_type() : torch::kFloat;
   auto opts = torch::TensorOptions().dtype(dtype);
   const torch::Tensor x = torch::linspace(1.0, -1.0, image_size.width, opts);
@@ -65,9 +67,8 @@ torch::Tensor get_random_pixels_from_image(std::int64_t n, ImageSize image_size,
                                            c10::optional<at::Generator> generator,
                                            torch::Tensor* pixel_indices) {
   const std::int64_t total = image_size.width * image_size.height;
-  if (n <= 0 || n > total)
-    throw std::invalid_argument("get_random_pixels_from_image: n " + std::to_string(n) +
-                                " must lie in [1, " + std::to_string(total) + "]");
+  common::require(n > 0 && n <= total, "get_random_pixels_from_image: n", n,
+                  "in [1, " + std::to_string(total) + "]");
   const torch::Tensor grid = get_pixels_from_image(image_size, camera);
   const torch::Tensor idx = torch::randperm(total, generator, torch::kLong).slice(0, 0, n);
   if (pixel_indices) *pixel_indices = idx;

@@ -7,6 +7,8 @@
 
 #include <torch/types.h>
 
+#include "vc3d/common/check.h"
+
 namespace vc3d::rendering::nerf {
 namespace {
 
@@ -116,15 +118,12 @@ std::string to_string(PoseNormalization mode) {
 }
 
 void validate(const NormalizationOptions& o) {
-  if (!(o.camera_radius > 0) || !std::isfinite(o.camera_radius))
-    throw std::invalid_argument("NormalizationOptions.camera_radius = " +
-                                std::to_string(o.camera_radius) + ", expected > 0");
-  if (!(o.points_half_extent > 0) || !std::isfinite(o.points_half_extent))
-    throw std::invalid_argument("NormalizationOptions.points_half_extent = " +
-                                std::to_string(o.points_half_extent) + ", expected > 0");
-  if (!(o.points_quantile >= 0 && o.points_quantile < 0.5))
-    throw std::invalid_argument("NormalizationOptions.points_quantile = " +
-                                std::to_string(o.points_quantile) + ", expected in [0, 0.5)");
+  common::require(o.camera_radius > 0 && std::isfinite(o.camera_radius),
+                  "NormalizationOptions.camera_radius", o.camera_radius, "> 0");
+  common::require(o.points_half_extent > 0 && std::isfinite(o.points_half_extent),
+                  "NormalizationOptions.points_half_extent", o.points_half_extent, "> 0");
+  common::require(o.points_quantile >= 0 && o.points_quantile < 0.5,
+                  "NormalizationOptions.points_quantile", o.points_quantile, "in [0, 0.5)");
 }
 
 SceneTransform fit_scene_transform(const torch::Tensor& camera_to_world, const torch::Tensor& points,
