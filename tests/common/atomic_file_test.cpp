@@ -1,8 +1,10 @@
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/deferred_sync.h"
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <boost/test/unit_test.hpp>
 
@@ -84,6 +86,28 @@ BOOST_AUTO_TEST_CASE(flushes_name_files_and_folders) {
     BOOST_TEST(std::string(e.what()).find("missing.txt") != std::string::npos);
   }
   BOOST_CHECK_THROW(vc3d::sync_folder(dir.path / "no_folder"), std::runtime_error);
+}
+
+// Inside DeferredSync scopes (nested, and from two threads) files are still written whole and
+// renamed into place; the scope's one flush at its end does not throw, even for a folder that
+// is gone by then.
+BOOST_AUTO_TEST_CASE(deferred_flushes_keep_writes_whole) {
+  TempDir dir;
+  {
+    vc3d::DeferredSync outer(dir.path);
+    {
+      vc3d::DeferredSync inner(dir.path / "gone");
+      std::thread other([&] { vc3d::write_text_atomically(dir.path / "b.txt", std::string(4096, 'b')); });
+      vc3d::write_text_atomically(dir.path / "a.txt", "first");
+      vc3d::write_text_atomically(dir.path / "a.txt", "second");
+      other.join();
+    }
+    BOOST_TEST(read_all(dir.path / "a.txt") == "second");
+    BOOST_TEST(read_all(dir.path / "b.txt") == std::string(4096, 'b'));
+    BOOST_TEST(entries(dir.path) == 2u);  // no temporaries left
+  }
+  vc3d::write_text_atomically(dir.path / "c.txt", "flushed");
+  BOOST_TEST(read_all(dir.path / "c.txt") == "flushed");
 }
 
 BOOST_AUTO_TEST_SUITE_END()

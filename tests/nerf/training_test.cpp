@@ -20,6 +20,7 @@
 #include "nerf_recipe.h"
 #include "test_files.h"
 #include "vc3d/common/input_error.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/rendering/nerf.h"
 
 namespace rn = vc3d::rendering::nerf;
@@ -154,6 +155,62 @@ BOOST_AUTO_TEST_CASE(resume_gives_the_uninterrupted_result) {
       if (straight->grid()) BOOST_TEST(torch::equal(straight->grid()->occupied(), resumed.grid()->occupied()));
     }
   }
+  torch::set_num_threads(2);
+  omp_set_num_threads(2);
+}
+
+// The library's loop (run_training): progress every log_every steps and at the last, validation
+// on its steps, checkpoint.pt every checkpoint_every steps and at the end; a signal stops it
+// after the step in which it arrived, with the checkpoint written, and the loop resumed from
+// that checkpoint reaches the uninterrupted run's parameters bit for bit (one thread).
+BOOST_AUTO_TEST_CASE(training_loop_reports_checkpoints_and_resumes_after_a_signal) {
+  Fixture fx;
+  torch::set_num_threads(1);
+  omp_set_num_threads(1);
+  auto r = small_recipe("nerf_lego_fast.yaml");
+  r.train.max_steps = 12;
+  const auto train = rn::load_blender_split(fx.dir.path, "train", r.data);
+  const auto test = rn::load_blender_split(fx.dir.path, "test", r.data);
+  rn::TrainingLoopOptions loop;
+  loop.log_every = 4;
+  loop.validate_every = 8;
+  loop.checkpoint_every = 5;
+  TempDir whole_dir{"vc3d_loop_whole"}, cut_dir{"vc3d_loop_cut"};
+
+  auto straight = make_trainer(r, train);
+  std::vector<std::int64_t> reported, validated, checkpoints;
+  rn::TrainingHooks hooks;
+  hooks.on_progress = [&](const rn::TrainingProgress& p) {
+    reported.push_back(p.step);
+    if (p.val_psnr) validated.push_back(p.step);
+  };
+  hooks.on_checkpoint = [&](const fs::path&) { checkpoints.push_back(straight->steps_done()); };
+  const auto whole = rn::run_training(*straight, whole_dir.path, loop, &test, hooks);
+  BOOST_TEST(whole.steps == 12);
+  BOOST_TEST(!whole.interrupted);
+  BOOST_TEST(std::isfinite(whole.final_val_psnr));
+  BOOST_TEST(reported == std::vector<std::int64_t>({4, 8, 12}), boost::test_tools::per_element());
+  BOOST_TEST(validated == std::vector<std::int64_t>({8}), boost::test_tools::per_element());
+  BOOST_TEST(checkpoints == std::vector<std::int64_t>({5, 10, 12}), boost::test_tools::per_element());
+
+  auto first = make_trainer(r, train);
+  rn::TrainingHooks stop;
+  stop.on_progress = [&](const rn::TrainingProgress& p) {
+    if (p.step == 4) vc3d::request_interrupt(SIGTERM);
+  };
+  const auto cut = rn::run_training(*first, cut_dir.path, loop, nullptr, stop);
+  vc3d::clear_interrupt();
+  BOOST_TEST(cut.interrupted);
+  BOOST_TEST(cut.steps == 4);
+  BOOST_TEST(std::isnan(cut.final_val_psnr));
+  auto resumed = make_trainer(r, train);
+  resumed->load_checkpoint(cut_dir.path / "checkpoint.pt");
+  BOOST_TEST(resumed->steps_done() == 4);
+  const auto rest = rn::run_training(*resumed, cut_dir.path, loop);
+  BOOST_TEST(rest.steps == 12);
+  BOOST_TEST(torch::equal(flat_parameters(straight->field()), flat_parameters(resumed->field())));
+  loop.log_every = 0;
+  BOOST_CHECK_THROW(rn::run_training(*resumed, cut_dir.path, loop), std::invalid_argument);
   torch::set_num_threads(2);
   omp_set_num_threads(2);
 }
