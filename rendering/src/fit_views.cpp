@@ -1,15 +1,65 @@
 #include "vc3d/rendering/fit_views.h"
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/optim/adam.h>
+#include <torch/serialize.h>
 
+#include "vc3d/common/atomic_file.h"
 #include "vc3d/common/check.h"
+#include "vc3d/common/input_error.h"
+#include "vc3d/common/interrupt.h"
+#include "vc3d/common/zip_archive_check.h"
 #include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering {
+namespace {
+
+constexpr const char* kFormat = "vc3d-fit-checkpoint-1";
+
+void save_fit(const std::filesystem::path& path, Field& field, torch::optim::Adam& optimizer,
+              std::int64_t next_epoch, const at::Generator& generator) {
+  torch::serialize::OutputArchive ar, field_ar, optimizer_ar;
+  ar.write("format", c10::IValue(std::string(kFormat)));
+  field.save(field_ar);
+  ar.write("field", field_ar);
+  optimizer.save(optimizer_ar);
+  ar.write("optimizer", optimizer_ar);
+  ar.write("epoch", torch::tensor(next_epoch, torch::kLong));
+  ar.write("generator", generator.get_state());
+  write_atomically(path, [&](const std::filesystem::path& tmp) { ar.save_to(tmp.string()); });
+}
+
+// Restores what save_fit wrote; returns the next epoch.
+std::int64_t load_fit(const std::filesystem::path& path, Field& field,
+                      torch::optim::Adam& optimizer, at::Generator& generator) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
+  check_zip_archive(path);  // libtorch's reader checks no CRC and trusts record bounds
+  try {
+    torch::serialize::InputArchive ar, field_ar, optimizer_ar;
+    ar.load_from(path.string());
+    c10::IValue format;
+    ar.read("format", format);
+    if (!format.isString() || format.toStringRef() != kFormat) throw std::runtime_error("format");
+    ar.read("field", field_ar);
+    field.load(field_ar);
+    ar.read("optimizer", optimizer_ar);
+    optimizer.load(optimizer_ar);
+    torch::Tensor epoch, state;
+    ar.read("epoch", epoch);
+    ar.read("generator", state);
+    generator.set_state(state);
+    return epoch.item<std::int64_t>();
+  } catch (const std::exception& e) {
+    throw InputError(path.string() + ": not a readable fit checkpoint (" +
+                     std::string(e.what()).substr(0, 120) + ")");
+  }
+}
+
+}  // namespace
 
 double fit_views(Field& field, const Sampler& sampler, const std::vector<PosedImage>& views,
                  const FitViewsOptions& options, const FitProgress& progress) {
@@ -41,8 +91,18 @@ double fit_views(Field& field, const Sampler& sampler, const std::vector<PosedIm
   render_options.sampling.generator = generator;
   std::vector<torch::Tensor> targets;
   for (const auto& v : views) targets.push_back(v.image.reshape({-1, 3}).to(torch::kFloat));
+  std::int64_t first = 0;
+  if (options.resume) {
+    common::require(!options.checkpoint.empty(), "FitViewsOptions.checkpoint", "(empty)",
+                    "the checkpoint to resume from");
+    first = load_fit(options.checkpoint, field, optimizer, generator);
+    common::require(first >= 0 && first < options.num_epochs, "the checkpoint's next epoch",
+                    first, "in [0, num_epochs = " + std::to_string(options.num_epochs) + ")");
+  }
+  std::optional<InterruptibleScope> interruptible;
+  if (!options.checkpoint.empty()) interruptible.emplace();
   double last = 0.0;
-  for (std::int64_t epoch = 0; epoch < options.num_epochs; ++epoch) {
+  for (std::int64_t epoch = first; epoch < options.num_epochs; ++epoch) {
     double sum = 0.0;
     for (std::size_t i = 0; i < views.size(); ++i) {
       const auto& cam = views[i].camera;
@@ -61,6 +121,11 @@ double fit_views(Field& field, const Sampler& sampler, const std::vector<PosedIm
     }
     last = sum / double(views.size());
     if (progress) progress(epoch, last);
+    if (interruptible && interrupt_requested() && epoch + 1 < options.num_epochs) {
+      save_fit(options.checkpoint, field, optimizer, epoch + 1, generator);
+      throw Interrupted(interrupt_signal(), "epoch " + std::to_string(epoch + 1) + " of " +
+                                                std::to_string(options.num_epochs));
+    }
   }
   return last;
 }

@@ -8,7 +8,11 @@
 
 #include <boost/test/unit_test.hpp>
 
+#include "test_files.h"
+
 namespace fs = std::filesystem;
+
+using vc3d::testing::TempDir;
 
 namespace {
 
@@ -19,12 +23,6 @@ std::string read_all(const fs::path& path) {
   return s.str();
 }
 
-struct TempDir {
-  fs::path path = fs::temp_directory_path() / ("vc3d_atomic_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(path); }
-  ~TempDir() { fs::remove_all(path); }
-};
-
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
@@ -34,7 +32,7 @@ std::size_t entries(const fs::path& dir) {
 BOOST_AUTO_TEST_SUITE(atomic_file)
 
 BOOST_AUTO_TEST_CASE(writes_exact_bytes_and_creates_parents) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   const fs::path target = dir.path / "a" / "b" / "out.bin";
   const std::string bytes("x\0y\n", 4);
   vc3d::write_text_atomically(target, bytes);
@@ -43,7 +41,7 @@ BOOST_AUTO_TEST_CASE(writes_exact_bytes_and_creates_parents) {
 }
 
 BOOST_AUTO_TEST_CASE(failed_writer_leaves_old_file_and_no_temporary) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   const fs::path target = dir.path / "out.txt";
   vc3d::write_text_atomically(target, "old");
   BOOST_CHECK_THROW(vc3d::write_atomically(target,
@@ -57,7 +55,7 @@ BOOST_AUTO_TEST_CASE(failed_writer_leaves_old_file_and_no_temporary) {
 }
 
 BOOST_AUTO_TEST_CASE(temporary_keeps_the_extension) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   fs::path seen;
   vc3d::write_atomically(dir.path / "image.png", [&](const fs::path& tmp) {
     seen = tmp;
@@ -68,14 +66,14 @@ BOOST_AUTO_TEST_CASE(temporary_keeps_the_extension) {
 }
 
 BOOST_AUTO_TEST_CASE(writer_that_writes_nothing_is_an_error) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   BOOST_CHECK_THROW(vc3d::write_atomically(dir.path / "x.txt", [](const fs::path&) {}),
                     std::runtime_error);
   BOOST_TEST(!fs::exists(dir.path / "x.txt"));
 }
 
 BOOST_AUTO_TEST_CASE(flushes_name_files_and_folders) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   vc3d::write_text_atomically(dir.path / "a.txt", "abc");
   BOOST_CHECK_NO_THROW(vc3d::sync_file(dir.path / "a.txt"));
   BOOST_CHECK_NO_THROW(vc3d::sync_folder(dir.path));
@@ -92,7 +90,7 @@ BOOST_AUTO_TEST_CASE(flushes_name_files_and_folders) {
 // renamed into place; the scope's one flush at its end does not throw, even for a folder that
 // is gone by then.
 BOOST_AUTO_TEST_CASE(deferred_flushes_keep_writes_whole) {
-  TempDir dir;
+  TempDir dir{"vc3d_atomic"};
   {
     vc3d::DeferredSync outer(dir.path);
     {

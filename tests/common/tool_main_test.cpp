@@ -13,6 +13,7 @@
 
 #include <boost/test/unit_test.hpp>
 
+#include "test_files.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
@@ -21,17 +22,9 @@
 namespace fs = std::filesystem;
 namespace vt = vc3d::tools;
 
-namespace {
+using vc3d::testing::TempDir;
 
-struct TempDir {
-  fs::path path = fs::temp_directory_path() /
-                  ("vc3d_tool_main_" + std::to_string(::getpid()) + "_" + std::to_string(std::random_device{}()));
-  TempDir() { fs::create_directories(path); }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
+namespace {
 
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
@@ -67,7 +60,7 @@ int start_then(vt::CommonOptions& opts, const std::function<void()>& after) {
 BOOST_AUTO_TEST_SUITE(tool_main)
 
 BOOST_AUTO_TEST_CASE(exit_codes_follow_the_kind_of_failure) {
-  TempDir dir;
+  TempDir dir{"vc3d_tool_main"};
   const std::string out = (dir.path / "out").string();
   // Bad input before the run starts: 2, and nothing is written.
   BOOST_TEST(run_tool({"--output-dir", out}, [](vt::CommonOptions&) -> int { throw vt::UsageError("bad"); }) == 2);
@@ -118,7 +111,7 @@ BOOST_AUTO_TEST_CASE(range_errors_use_plain_numbers) {
 }
 
 BOOST_AUTO_TEST_CASE(existing_run_needs_overwrite_and_other_files_are_kept) {
-  TempDir dir;
+  TempDir dir{"vc3d_tool_main"};
   const fs::path out = dir.path / "run";
   auto ok = [](vt::CommonOptions& o) { return start_then(o, [&] { vc3d::write_text_atomically(o.output_dir / "result.txt", "1"); }); };
   BOOST_TEST(run_tool({"--output-dir", out.string()}, ok) == 0);
@@ -145,7 +138,7 @@ BOOST_AUTO_TEST_CASE(existing_run_needs_overwrite_and_other_files_are_kept) {
 }
 
 BOOST_AUTO_TEST_CASE(lock_refuses_a_live_process_and_replaces_a_dead_ones) {
-  TempDir dir;
+  TempDir dir{"vc3d_tool_main"};
   const fs::path out = dir.path / "run";
   fs::create_directories(out);
   auto ok = [](vt::CommonOptions& o) { return start_then(o, [] {}); };
@@ -174,7 +167,7 @@ BOOST_AUTO_TEST_CASE(configs_are_found_outside_the_checkout) {
   // From a folder without configs/, "configs/x.yaml" and "x.yaml" name the source tree's recipe
   // (the build-tree default; installed tools look in <prefix>/share/vc3d/configs first, which
   // tests/consumer checks); $VC3D_CONFIG_DIR comes before both; a path that exists wins.
-  TempDir dir;
+  TempDir dir{"vc3d_tool_main"};
   const fs::path cwd = fs::current_path();
   fs::current_path(dir.path);
   const fs::path source = fs::path(VC3D_SOURCE_DIR) / "configs" / "nerf_lego_fast.yaml";
@@ -231,7 +224,7 @@ BOOST_AUTO_TEST_CASE(first_signal_sets_the_flag_inside_a_scope_second_exits) {
                ::_exit(7);
              }) == 143);
   // The immediate exit removes the lock named for cleanup.
-  TempDir dir;
+  TempDir dir{"vc3d_tool_main"};
   const fs::path lock = dir.path / ".vc3d.lock";
   std::ofstream(lock) << "1\n";
   BOOST_TEST(in_child([&] {

@@ -16,26 +16,14 @@
 
 #include <boost/test/unit_test.hpp>
 
+#include "test_files.h"
 #include "vc3d/common/input_error.h"
 
 namespace fs = std::filesystem;
 
-namespace {
+using vc3d::testing::TempDir;
 
-struct TempDir {
-  fs::path path = fs::temp_directory_path() /
-                  ("vc3d_zip_check_" + std::to_string(::getpid()) + "_" + std::to_string(std::random_device{}()));
-  TempDir() { fs::create_directories(path); }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  fs::path write(const std::string& name, const std::string& bytes) const {
-    const fs::path p = path / name;
-    std::ofstream(p, std::ios::binary) << bytes;
-    return p;
-  }
-};
+namespace {
 
 // The slow, obvious CRC-32 (reflected polynomial 0xEDB88320, initial and final XOR 0xFFFFFFFF).
 std::uint32_t crc32_reference(const std::string& bytes) {
@@ -219,7 +207,7 @@ BOOST_AUTO_TEST_CASE(reference_crc_gives_the_standard_check_value) {
 }
 
 BOOST_AUTO_TEST_CASE(valid_archives_pass) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   auto records = sample_records();
   // Many times the 64 KiB read chunk, stored and deflated (several stored blocks).
   records.push_back({"archive/data/1", random_bytes(2500000, 2)});
@@ -245,7 +233,7 @@ BOOST_AUTO_TEST_CASE(shipped_checkpoints_pass) {
 }
 
 BOOST_AUTO_TEST_CASE(a_flipped_data_byte_fails_the_crc) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   Layout l;
   const std::string good = write_zip(sample_records(), {}, &l);
   std::string bad = good;
@@ -257,7 +245,7 @@ BOOST_AUTO_TEST_CASE(a_flipped_data_byte_fails_the_crc) {
 }
 
 BOOST_AUTO_TEST_CASE(truncated_files_are_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   const std::string good = write_zip(sample_records());
   for (const std::size_t size : {good.size() - 1, good.size() - 22, good.size() / 2, std::size_t{10}}) {
     BOOST_TEST(refused(dir.write("t.pt", good.substr(0, size)), "truncated"), "kept " << size << " bytes");
@@ -265,7 +253,7 @@ BOOST_AUTO_TEST_CASE(truncated_files_are_refused) {
 }
 
 BOOST_AUTO_TEST_CASE(end_records_pointing_outside_the_file_are_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   Layout l;
   const std::string plain = write_zip(sample_records(), {false, false}, &l);
   std::string bad = plain;
@@ -294,7 +282,7 @@ BOOST_AUTO_TEST_CASE(end_records_pointing_outside_the_file_are_refused) {
 }
 
 BOOST_AUTO_TEST_CASE(a_damaged_central_directory_is_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   Layout l;
   const std::string good = write_zip(sample_records(), {}, &l);
   std::string bad = good;
@@ -312,7 +300,7 @@ BOOST_AUTO_TEST_CASE(a_damaged_central_directory_is_refused) {
 }
 
 BOOST_AUTO_TEST_CASE(a_local_name_that_differs_from_the_central_one_is_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   auto records = sample_records();
   records[0].local_name = "archive/dat4/0";
   BOOST_TEST(refused(dir.write("a.pt", write_zip(records)),
@@ -322,7 +310,7 @@ BOOST_AUTO_TEST_CASE(a_local_name_that_differs_from_the_central_one_is_refused) 
 }
 
 BOOST_AUTO_TEST_CASE(unsupported_or_damaged_compression_is_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   auto records = sample_records();
   records[1].method = 12;  // bzip2
   BOOST_TEST(refused(dir.write("a.pt", write_zip(records)),
@@ -348,7 +336,7 @@ BOOST_AUTO_TEST_CASE(unsupported_or_damaged_compression_is_refused) {
 }
 
 BOOST_AUTO_TEST_CASE(overlapping_records_are_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   Layout l;
   std::vector<Record> records{{"archive/a", "same bytes"}, {"archive/a", "same bytes"}};
   std::string bad = write_zip(records, {}, &l);
@@ -357,7 +345,7 @@ BOOST_AUTO_TEST_CASE(overlapping_records_are_refused) {
 }
 
 BOOST_AUTO_TEST_CASE(empty_missing_and_non_zip_files_are_refused) {
-  TempDir dir;
+  TempDir dir{"vc3d_zip_check"};
   BOOST_TEST(refused(dir.write("empty.pt", ""), "empty file, not a zip archive"));
   BOOST_TEST(refused(dir.write("text.pt", "not a checkpoint at all"), "not a zip archive"));
   BOOST_TEST(refused(dir.write("noise.pt", random_bytes(100000, 4)), "not a zip archive"));

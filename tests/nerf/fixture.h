@@ -12,6 +12,7 @@
 
 #include <torch/utils.h>
 
+#include "test_files.h"
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/sampler.h"
@@ -19,21 +20,6 @@
 #include "vc3d/rendering/volume_renderer.h"
 
 namespace vc3d::testing {
-
-/// A fresh temporary folder removed at scope exit.
-struct TempDir {
-  std::filesystem::path path;
-  explicit TempDir(const std::string& name) {
-    path = std::filesystem::temp_directory_path() /
-           (name + "_" + std::to_string(std::random_device{}()));
-    std::filesystem::remove_all(path);
-    std::filesystem::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
 
 /// Camera-to-world (Blender axes) of a camera at `eye` looking at the origin, +Z up.
 inline torch::Tensor blender_look_at(const std::array<double, 3>& eye) {

@@ -65,6 +65,10 @@ BOOST_AUTO_TEST_CASE(exit_codes_on_bad_input) {
   BOOST_TEST(run("--config " + kBox + o + " --set type=train") == 2);  // no training section
   BOOST_TEST(run("--config " + kBox + o + " --set 'implicit_function.sdf.side_lengths.val=[1,-1,1]'") == 2);
   BOOST_TEST(run("--config " + kBox + o + " --threads -1") == 2);
+  // --resume: only a fit resumes, and only from a checkpoint an interrupted fit left.
+  BOOST_TEST(run("--config " + kBox + o + " --resume") == 2);
+  BOOST_TEST(run("--config " + std::string(VC3D_SOURCE_DIR) + "/configs/train_box.yaml" + o +
+                 " --resume") == 2);
   BOOST_TEST(empty_or_missing(out));
 }
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -192,6 +193,9 @@ int main(int argc, char** argv) {
   CLI::App app{"vc3d-render: volume-render an SDF scene (course Problem 1), or fit one to views"};
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts);
+  bool resume = false;
+  app.add_flag("--resume", resume,
+               "Continue an interrupted fit (type: train) from <output-dir>/checkpoint.pt");
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const int threads = vc3d::tools::configure_threads(opts.threads);
     Config config = vc3d::tools::load_config(opts);
@@ -249,7 +253,15 @@ int main(int argc, char** argv) {
       }
     }
     config.check_all_used();
-    vc3d::tools::begin_run(opts, config);
+    fit.checkpoint = opts.output_dir / "checkpoint.pt";
+    fit.resume = resume;
+    if (resume && type != "train") throw UsageError("--resume: only a fit (type: train) resumes");
+    if (resume && !fs::is_regular_file(fit.checkpoint))
+      throw UsageError("--resume: no checkpoint at " + fit.checkpoint.string());
+    vc3d::tools::RunStart start;
+    start.resume = resume;
+    if (type == "train") start.resume_hint = "--resume to continue its fit";
+    vc3d::tools::begin_run(opts, config, start);
     torch::manual_seed(std::uint64_t(seed));
 
     std::ostringstream report;
@@ -261,13 +273,24 @@ int main(int argc, char** argv) {
           throw UsageError("type 'train' needs an image for every camera in data.cameras");
         }
       }
-      vc3d::tools::Progress progress("fit", std::size_t(fit.num_epochs));
-      const double loss = vr::fit_views(*scene, sampler, views, fit, [&](std::int64_t e, double l) {
-        std::ostringstream msg;
-        msg << "loss " << std::setprecision(4) << l;
-        progress.update(std::size_t(e + 1), msg.str());
-      });
-      progress.finish();
+      // Progress counts from the end of the first epoch run (a resumed fit's first is not 0).
+      std::optional<vc3d::tools::Progress> progress;
+      double loss = 0;
+      try {
+        loss = vr::fit_views(*scene, sampler, views, fit, [&](std::int64_t e, double l) {
+          if (!progress) {
+            progress.emplace("fit", std::size_t(fit.num_epochs), std::size_t(e + 1));
+            return;
+          }
+          std::ostringstream msg;
+          msg << "loss " << std::setprecision(4) << l;
+          progress->update(std::size_t(e + 1), msg.str());
+        });
+      } catch (const vc3d::Interrupted& e) {
+        throw vc3d::tools::interrupted_with_checkpoint(e.what(), fit.checkpoint);
+      }
+      if (progress) progress->finish();
+      fs::remove(fit.checkpoint);  // the fit is complete: nothing left to resume
       report << ",\n  \"final_loss\": " << std::setprecision(6) << loss;
       for (const auto& kv : scene->named_parameters()) {
         report << ",\n  \"" << kv.key() << "\": " << json_array(kv.value());
