@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <unordered_map>
 #include <stdexcept>
 #include <vector>
 
@@ -111,7 +112,7 @@ void orient(Prepared& p, const ReconstructOptions& options, Stopwatch& clock) {
 // `share` (optional): mesh only that share of the bricks and leave the parts unwelded in it.
 void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOptions& options,
                        const ReconstructProgress& progress, Stopwatch& clock, Reconstruction& r,
-                       BrickShare* share = nullptr) {
+                       BrickShare* share = nullptr, BrickResume* resume = nullptr) {
   r.grid = grid;
   r.input_points = p.input_points;
   r.mls_points = p.mls_points;
@@ -170,7 +171,7 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   // part in the sums below.
   BrickMeshes meshes = p.cloud.points.rows() == 0 ? BrickMeshes{}
                                                   : mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress,
-                                                                    p.owned.empty() ? nullptr : &p.owned);
+                                                                    p.owned.empty() ? nullptr : &p.owned, resume);
   r.constraints = std::move(meshes.constraints);
   r.mls_stats = meshes.stats;
   r.bricks = meshes.bricks;
@@ -178,6 +179,7 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   if (share && share->slab) sum_over(p, outliers);
   r.outliers = outliers[0];
   clock.lap("mls-bricks");
+  if (resume && resume->stopped) return;  // no mesh: the finished bricks are in resume
   if (share) {
     share->parts = std::move(meshes.parts);
     share->part_bricks = std::move(meshes.part_bricks);
@@ -264,7 +266,8 @@ double auto_support_radius(double mean_spacing, double mean_count, const Reconst
 
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
-                            const ReconstructProgress& progress, const std::vector<char>* owned) {
+                            const ReconstructProgress& progress, const std::vector<char>* owned,
+                            BrickResume* resume) {
   if (owned && Eigen::Index(owned->size()) != oriented.points.rows())
     throw std::invalid_argument("mls_mesh_bricks: owned has " + std::to_string(owned->size()) + " entries; expected " +
                                 std::to_string(oriented.points.rows()));
@@ -329,25 +332,88 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
   }
   std::unique_ptr<detail::KdTree> tree;
   if (trim_distance > 0) tree = all && used == &oriented ? std::move(all) : std::make_unique<detail::KdTree>(used->points);
+  // Bricks an earlier run finished (resume): index into resume->finished.
+  std::unordered_map<std::int64_t, std::size_t> given;
+  if (resume) {
+    std::unordered_map<std::int64_t, char> wanted;
+    for (const std::int64_t b : bricks) wanted[b] = 1;
+    for (std::size_t i = 0; i < resume->finished.size(); ++i) {
+      const std::int64_t b = resume->finished[i].brick;
+      if (!wanted.count(b))
+        throw std::invalid_argument("mls_mesh_bricks: finished brick " + std::to_string(b) +
+                                    " is not one of the bricks to mesh (a checkpoint of another grid?)");
+      if (!given.emplace(b, i).second)
+        throw std::invalid_argument("mls_mesh_bricks: finished brick " + std::to_string(b) + " is given twice");
+    }
+    resume->stopped = false;
+  }
+  // With `resume`, every finished brick in loop order, and the index of its part in out.parts
+  // (-1: none), so a stop can hand them all back.
+  std::vector<FinishedBrick> records;
+  std::vector<std::int64_t> part_of;
+  const auto keep = [&](FinishedBrick record, GridMesh&& part) {
+    std::int64_t slot = -1;
+    if (part.mesh.faces.rows() > 0) {
+      slot = std::int64_t(out.parts.size());
+      out.parts.push_back(std::move(part));
+      out.part_bricks.push_back(record.brick);
+    }
+    if (resume) {
+      records.push_back(std::move(record));
+      part_of.push_back(slot);
+    }
+  };
   std::int64_t done = 0;
   for (const std::int64_t b : bricks) {
     if (b < 0 || b >= layout.count())
       throw std::invalid_argument("mls_mesh_bricks: brick " + std::to_string(b) + " is outside [0, " +
                                   std::to_string(layout.count()) + ")");
     ++done;
+    if (const auto it = given.find(b); it != given.end()) {
+      FinishedBrick& f = resume->finished[it->second];
+      out.stats.active_blocks += f.stats.active_blocks;
+      out.stats.total_blocks += f.stats.total_blocks;
+      out.stats.evaluated_vertices += f.stats.evaluated_vertices;
+      out.stats.outside_vertices += f.stats.outside_vertices;
+      out.bricks += f.active ? 1 : 0;
+      GridMesh part = std::move(f.part);
+      f.part = GridMesh{};
+      keep(std::move(f), std::move(part));
+      if (progress) progress("mls", done, std::int64_t(bricks.size()));
+      continue;
+    }
     if (!reached[std::size_t(b)]) continue;
+    if (resume && resume->stop && resume->stop()) {
+      // Stopped at a brick boundary: hand every finished brick back, in brick order.
+      for (std::size_t i = 0; i < records.size(); ++i)
+        if (part_of[i] >= 0) records[i].part = std::move(out.parts[std::size_t(part_of[i])]);
+      std::stable_sort(records.begin(), records.end(),
+                       [](const FinishedBrick& a, const FinishedBrick& c) { return a.brick < c.brick; });
+      resume->finished = std::move(records);
+      resume->stopped = true;
+      out.parts.clear();
+      out.part_bricks.clear();
+      out.stats.radius = mls.radius();
+      return out;
+    }
     const auto [first, cells] = layout.box(grid, b);
+    const MlsGridStats before = out.stats;
     const SparseGrid field = mls.evaluate_box(grid, first, cells + Eigen::Vector3i::Ones(), &out.stats,
                                               /*tile_values=*/options.marching_cubes.mesh_tiles);
-    if (field.active_blocks() > 0) ++out.bricks;
+    FinishedBrick record;
+    record.brick = b;
+    record.active = field.active_blocks() > 0;
+    record.stats.active_blocks = out.stats.active_blocks - before.active_blocks;
+    record.stats.total_blocks = out.stats.total_blocks - before.total_blocks;
+    record.stats.evaluated_vertices = out.stats.evaluated_vertices - before.evaluated_vertices;
+    record.stats.outside_vertices = out.stats.outside_vertices - before.outside_vertices;
+    if (record.active) ++out.bricks;
     GridMesh part = marching_cubes_keyed(field, options.marching_cubes);
     if (tree) trim_far_faces(part, *tree, trim_distance);
-    if (part.mesh.faces.rows() > 0) {
-      out.parts.push_back(std::move(part));
-      out.part_bricks.push_back(b);
-    }
+    keep(std::move(record), std::move(part));
     if (progress) progress("mls", done, std::int64_t(bricks.size()));
   }
+  if (resume) resume->finished.clear();  // every brick is in out.parts now
   out.stats.radius = mls.radius();
   return out;
 }
@@ -401,8 +467,8 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
 }
 
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options,
-                                const ReconstructProgress& progress) {
-  return reconstruct_file_share(path, options, nullptr, progress);
+                                const ReconstructProgress& progress, BrickResume* resume) {
+  return reconstruct_file_share(path, options, nullptr, progress, resume);
 }
 
 std::vector<std::int64_t> split_layers(const std::vector<std::int64_t>& points_per_layer, int count) {
@@ -618,7 +684,8 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
 }  // namespace
 
 Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
-                                      BrickShare* share, const ReconstructProgress& progress) {
+                                      BrickShare* share, const ReconstructProgress& progress,
+                                      BrickResume* resume) {
   if (share && (share->count < 1 || share->index < 0 || share->index >= share->count))
     throw std::invalid_argument("reconstruct_file_share: share " + std::to_string(share->index) + " of " +
                                 std::to_string(share->count) + "; expected 0 <= index < count");
@@ -684,7 +751,7 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
   require_memory_for(p, options);
   orient(p, options, clock);
-  mls_from_prepared(p, grid, options, progress, clock, r, share);
+  mls_from_prepared(p, grid, options, progress, clock, r, share, resume);
   return r;
 }
 

@@ -194,6 +194,51 @@ BOOST_AUTO_TEST_CASE(file_reconstruction_equals_in_memory) {
   fs::remove_all(dir);
 }
 
+BOOST_AUTO_TEST_CASE(stopped_brick_loop_resumes_to_the_same_mesh) {
+  // Stop the brick loop after k evaluated bricks (as a signal would), pass the finished bricks
+  // back, and the resumed run's mesh and counts equal an uninterrupted run's exactly, whether
+  // it stops before the first brick, in the middle, or twice in a row.
+  const fs::path dir = test::temp_dir("brick_resume");
+  write_ply_points(dir / "sphere.ply", test::sample_sphere(4000, 1.0, Eigen::Vector3d(0.1, -0.2, 0), 81));
+  ReconstructOptions o;
+  o.resolution = 40;
+  o.brick_cells = 8;
+  const Reconstruction whole = reconstruct_file(dir / "sphere.ply", o);
+  BOOST_TEST_REQUIRE(whole.bricks > 20);
+  for (const std::vector<int>& stops : {std::vector<int>{0}, {7}, {3, 11}}) {
+    BrickResume resume;
+    for (const int k : stops) {
+      int polls = 0;
+      resume.stop = [&] { return polls++ == k; };
+      const Reconstruction part = reconstruct_file(dir / "sphere.ply", o, {}, &resume);
+      BOOST_TEST_REQUIRE(resume.stopped);
+      BOOST_TEST(part.mesh.faces.rows() == 0);
+      BOOST_TEST(std::is_sorted(resume.finished.begin(), resume.finished.end(),
+                                [](const FinishedBrick& a, const FinishedBrick& b) { return a.brick < b.brick; }));
+    }
+    BOOST_TEST(resume.finished.size() == std::size_t(stops.size() == 1 ? stops[0] : stops[0] + stops[1]));
+    resume.stop = {};
+    const Reconstruction done = reconstruct_file(dir / "sphere.ply", o, {}, &resume);
+    BOOST_TEST(!resume.stopped);
+    BOOST_TEST(resume.finished.empty());
+    BOOST_TEST((done.mesh.vertices == whole.mesh.vertices), "stops " << stops.size() << " first " << stops[0]);
+    BOOST_TEST((done.mesh.faces == whole.mesh.faces));
+    BOOST_TEST(done.bricks == whole.bricks);
+    BOOST_TEST(done.mls_stats.active_blocks == whole.mls_stats.active_blocks);
+    BOOST_TEST(done.mls_stats.total_blocks == whole.mls_stats.total_blocks);
+    BOOST_TEST(done.mls_stats.evaluated_vertices == whole.mls_stats.evaluated_vertices);
+    BOOST_TEST(done.mls_stats.outside_vertices == whole.mls_stats.outside_vertices);
+  }
+  // Finished bricks of another grid, or one brick twice, are refused.
+  BrickResume bad;
+  bad.finished.resize(1);
+  bad.finished[0].brick = 1 << 20;
+  BOOST_CHECK_THROW(reconstruct_file(dir / "sphere.ply", o, {}, &bad), std::invalid_argument);
+  bad.finished.assign(2, FinishedBrick{});
+  BOOST_CHECK_THROW(reconstruct_file(dir / "sphere.ply", o, {}, &bad), std::invalid_argument);
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(bins_do_not_depend_on_chunks) {
   const PointCloud cloud = test::sample_sphere(5000, 1.0, Eigen::Vector3d::Zero(), 73);
   const Eigen::Vector3d origin = Eigen::Vector3d::Constant(-1.5);

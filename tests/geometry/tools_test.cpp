@@ -10,6 +10,7 @@
 #include <boost/test/unit_test.hpp>
 #include <nlohmann/json.hpp>
 
+#include "test_process.h"
 #include "test_util.h"
 #include "vc3d/geometry/point_io.h"
 
@@ -99,6 +100,49 @@ BOOST_AUTO_TEST_CASE(reads_pcd_xyz_and_writes_obj_or_off) {
   BOOST_TEST(c.faces.rows() == a.faces.rows());
   BOOST_TEST(b.has_normals());
   BOOST_TEST(!fs::exists(dir / "pcd/mesh.ply"));
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(sigterm_stops_at_a_brick_and_resume_writes_the_same_mesh) {
+  namespace vt = vc3d::testing;
+  const fs::path dir = test::temp_dir("tool_signal");
+  write_ply_points(dir / "sphere.ply", test::sample_sphere(20000, 1.0, Eigen::Vector3d::Zero(), 53));
+  const std::string tool = std::string(VC3D_BIN_DIR) + "/vc3d-reconstruct";
+  // Small bricks: thousands of brick boundaries, about two seconds of bricks on one thread.
+  const std::string args = " --input " + (dir / "sphere.ply").string() +
+                           " --resolution 160 --set brick_cells=8 --threads 1 --set images.size=64 --output-dir ";
+  BOOST_TEST_REQUIRE(run(args + (dir / "a").string(), dir / "a.txt") == 0, read(dir / "a.txt"));
+  // SIGTERM once the brick loop reports progress.
+  const fs::path b = dir / "b", log = dir / "b.txt";
+  const pid_t pid = vt::spawn(tool + args + b.string(), log);
+  BOOST_TEST_REQUIRE(pid > 0);
+  BOOST_TEST(vt::wait_for_text(log, "mls: ", pid, 30.0), read(log));
+  ::kill(pid, SIGTERM);
+  const int code = vt::wait_exit(pid);
+  const std::string text = read(log);
+  BOOST_TEST_REQUIRE(code == 143, text);
+  BOOST_TEST(text.find("interrupted by SIGTERM at a brick boundary") != std::string::npos, text);
+  BOOST_TEST(text.find("checkpoint saved to " + (b / "checkpoint.bricks").string()) != std::string::npos, text);
+  BOOST_TEST(text.find("resume with: vc3d-reconstruct") != std::string::npos, text);
+  BOOST_TEST(text.find(" --resume") != std::string::npos, text);
+  BOOST_TEST(fs::exists(b / "checkpoint.bricks"));
+  for (const char* f : {"mesh.ply", "metrics.json", "mesh.png", ".vc3d.lock"}) BOOST_TEST(!fs::exists(b / f), f);
+  // Without --resume the folder is refused; with other options the checkpoint is (exit 2, kept).
+  BOOST_TEST(run(args + b.string(), dir / "c.txt") == 2, read(dir / "c.txt"));
+  BOOST_TEST(run(args + b.string() + " --degree 2 --resume", dir / "d.txt") == 2, read(dir / "d.txt"));
+  BOOST_TEST(read(dir / "d.txt").find("another input or options") != std::string::npos, read(dir / "d.txt"));
+  BOOST_TEST(fs::exists(b / "checkpoint.bricks"));
+  // --resume finishes it: the same mesh.ply, byte for byte, and the same counts.
+  BOOST_TEST_REQUIRE(run(args + b.string() + " --resume", dir / "e.txt") == 0, read(dir / "e.txt"));
+  BOOST_TEST(read(dir / "e.txt").find("resuming with") != std::string::npos, read(dir / "e.txt"));
+  BOOST_TEST(read(b / "mesh.ply") == read(dir / "a" / "mesh.ply"));
+  const auto ma = nlohmann::json::parse(read(dir / "a" / "metrics.json")),
+             mb = nlohmann::json::parse(read(b / "metrics.json"));
+  for (const char* key : {"triangles", "vertices", "bricks", "narrow_band", "boundary_edges"})
+    BOOST_TEST(ma.at(key) == mb.at(key), key);
+  BOOST_TEST(!fs::exists(b / "checkpoint.bricks"));
+  // A finished run has nothing to resume.
+  BOOST_TEST(run(args + b.string() + " --resume", dir / "f.txt") == 2, read(dir / "f.txt"));
   fs::remove_all(dir);
 }
 

@@ -2,7 +2,8 @@
 # point pictures and PNG files come from vc3d::rendering.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3 REQUIRED)
-add_library(vc3d_surface_tool_support STATIC surface_render.cpp surface_run.cpp distributed.cpp)
+add_library(vc3d_surface_tool_support STATIC surface_render.cpp surface_run.cpp distributed.cpp
+  brick_checkpoint.cpp)
 target_link_libraries(vc3d_surface_tool_support PUBLIC vc3d::geometry vc3d::rendering vc3d_tool_support
   nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_include_directories(vc3d_surface_tool_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}

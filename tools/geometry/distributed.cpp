@@ -139,14 +139,15 @@ void abort_world(int code) {
 geometry::Reconstruction reconstruct_shared(const World& world, const std::filesystem::path& input,
                                             const geometry::ReconstructOptions& options,
                                             const geometry::ReconstructProgress& progress,
-                                            std::vector<RankReport>& reports) {
+                                            std::vector<RankReport>& reports, geometry::BrickResume* resume) {
   const auto start = std::chrono::steady_clock::now();
   if (world.size == 1) {
-    geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress);
+    geometry::Reconstruction r = geometry::reconstruct_file(input, options, progress, resume);
     reports = {{r.bricks, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), peak_rss(),
                 r.input_points, r.input_points, 0, 0}};
     return r;
   }
+  if (resume) throw std::logic_error("reconstruct_shared: a run over several processes does not resume");
 #ifdef VC3D_WITH_MPI
   geometry::BrickShare share;
   share.index = world.rank;

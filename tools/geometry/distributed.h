@@ -33,10 +33,12 @@ void leave_world();
 
 /// Reconstructs `input` with the bricks shared over the world's processes and returns, on rank 0,
 /// the welded reconstruction (equal to one process's) and every rank's report; other ranks
-/// return an empty reconstruction.
+/// return an empty reconstruction. `resume` (one process only; null under MPI): stop and resume
+/// the brick loop (geometry::BrickResume).
 geometry::Reconstruction reconstruct_shared(const World& world, const std::filesystem::path& input,
                                             const geometry::ReconstructOptions& options,
                                             const geometry::ReconstructProgress& progress,
-                                            std::vector<RankReport>& reports);
+                                            std::vector<RankReport>& reports,
+                                            geometry::BrickResume* resume = nullptr);
 
 }  // namespace vc3d::tools::surface

@@ -1,10 +1,33 @@
 // vc3d-reconstruct: one surface reconstruction of a point cloud, with pictures and metrics.
+#include <filesystem>
 #include <iostream>
+#include <sstream>
 
+#include "brick_checkpoint.h"
 #include "surface_run.h"
 #include "tool_main.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/reconstruct_memory.h"
+
+namespace {
+
+// What the finished bricks of a checkpoint depend on: the input file (path, size, time) and every
+// option and config key. A resumed run must match it line for line.
+std::string describe_run(const std::filesystem::path& input, const std::string& method, const std::string& mesher,
+                         int degree, int resolution, const vc3d::tools::Config& config) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(input, ec);
+  std::ostringstream s;
+  s << "input " << (ec ? input : absolute).string() << "\n"
+    << "input bytes " << fs::file_size(input, ec) << "\n"
+    << "input modified " << fs::last_write_time(input, ec).time_since_epoch().count() << "\n"
+    << "method " << method << "\nmesher " << mesher << "\ndegree " << degree << "\nresolution " << resolution << "\n"
+    << config.to_yaml();
+  return s.str();
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   namespace g = vc3d::geometry;
@@ -26,6 +49,10 @@ int main(int argc, char** argv) {
   app.add_option("--mesher", mesher, "marching-cubes | cgal (MLS only)");
   app.add_option("--reference", reference, "Reference mesh (.ply, .off or .obj) for the quality metrics");
   app.add_option("--format", format, "Mesh file format: ply (float32 binary, vertex normals) | obj | off");
+  bool resume = false;
+  app.add_flag("--resume", resume,
+               "Continue a run that a signal stopped, from <output-dir>/checkpoint.bricks: finished bricks "
+               "are not evaluated again (same input and options; MLS with marching cubes, one process)");
   const int rc = vc3d::tools::tool_main(app, argc, argv, [&] {
     const int threads = vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts, "{}");
@@ -55,15 +82,46 @@ int main(int argc, char** argv) {
     // What the reconstruction will need, from the point count: refused here, before anything is
     // written, when it exceeds the available memory.
     g::require_reconstruct_memory(options, header.size(), header.has_normals());
+    // MLS with marching cubes in one process stops at a brick boundary on SIGINT/SIGTERM and
+    // keeps the finished bricks in a checkpoint; --resume skips them.
+    const bool bricked = options.method == g::SurfaceMethod::mls && options.mesher == g::Mesher::marching_cubes &&
+                         world.size == 1;
+    const std::filesystem::path checkpoint = opts.output_dir / "checkpoint.bricks";
+    const std::string description = describe_run(in, method, mesher, degree, resolution, config);
+    g::BrickResume bricks;
+    if (resume) {
+      if (!bricked)
+        throw vc3d::tools::UsageError("--resume: only MLS with the marching-cubes mesher in one process stops at "
+                                      "brick boundaries and resumes; this run has method " + method + ", mesher " +
+                                      mesher + ", " + std::to_string(world.size) + " process(es)");
+      if (!std::filesystem::exists(checkpoint))
+        throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string() +
+                                      " (only an interrupted run leaves one)");
+      bricks.finished = vc3d::tools::surface::read_brick_checkpoint(checkpoint, description);  // bad: exit 2
+    }
     // Inputs and options are valid: claim the folder (lock, --overwrite rule, config.yaml).
-    if (world.rank == 0) vc3d::tools::begin_run(opts, config);
+    vc3d::tools::RunStart start;
+    start.resume = resume;
+    start.resume_hint = "--resume to continue an interrupted run";
+    if (world.rank == 0) vc3d::tools::begin_run(opts, config, start);
+    if (resume)
+      std::cerr << "vc3d-reconstruct: resuming with " << bricks.finished.size() << " finished bricks from "
+                << checkpoint.string() << "\n";
     if (world.rank == 0)
       std::cerr << "vc3d-reconstruct: " << header.size() << " points in " << in << ", method " << method << ", "
                 << world.size << " process(es) x " << threads << " threads\n";
     const auto out = vc3d::tools::surface::run_and_write_file(in, options, ref ? &*ref : nullptr, quality,
                                                               opts.output_dir, image_size, "vc3d-reconstruct", world,
-                                                              mesh_format);
+                                                              mesh_format, bricked ? &bricks : nullptr);
+    if (bricks.stopped) {
+      vc3d::tools::surface::write_brick_checkpoint(checkpoint, description, bricks.finished);
+      throw vc3d::tools::interrupted_with_checkpoint(
+          "a brick boundary (" + std::to_string(bricks.finished.size()) + " bricks finished)", checkpoint);
+    }
     if (world.rank != 0) return 0;
+    // The mesh is written: the bricks are no longer needed.
+    std::error_code ec;
+    std::filesystem::remove(checkpoint, ec);
     if (out.reconstruction.normals_flipped)
       std::cerr << "vc3d-reconstruct: warning: the input's normals pointed inwards overall; all were flipped\n";
     std::cerr << "vc3d-reconstruct: " << out.reconstruction.mesh.faces.rows() << " triangles in "

@@ -7,6 +7,7 @@
 #include "progress.h"
 #include "surface_render.h"
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/vertex_normals.h"
 
@@ -50,7 +51,8 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
                               const std::filesystem::path& out_dir, int image_size, const std::string& label,
-                              const World& world, geometry::FileFormat mesh_format) {
+                              const World& world, geometry::FileFormat mesh_format,
+                              geometry::BrickResume* resume) {
   std::unique_ptr<Progress> bar;
   std::string stage;
   const auto progress = [&](const std::string& name, std::int64_t done, std::int64_t total) {
@@ -62,9 +64,19 @@ RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry
     bar->update(std::size_t(done));
   };
   std::vector<RankReport> reports;
-  geometry::Reconstruction r = reconstruct_shared(world, input, options, progress, reports);
+  geometry::Reconstruction r;
+  {
+    // A first signal stops the brick loop at a brick boundary (the loop polls it); outside the
+    // loop, and for runs without `resume`, a signal ends the process at once.
+    std::optional<vc3d::InterruptibleScope> interruptible;
+    if (resume) {
+      interruptible.emplace();
+      resume->stop = [] { return vc3d::interrupt_requested(); };
+    }
+    r = reconstruct_shared(world, input, options, progress, reports, resume);
+  }
   if (bar) bar->finish();
-  if (world.rank != 0) return RunOutputs{};
+  if (world.rank != 0 || (resume && resume->stopped)) return RunOutputs{};
   RunOutputs out =
       write_outputs(std::move(r), nullptr, options, reference, quality_options, out_dir, image_size, mesh_format);
   out.metrics["ranks"] = world.size;

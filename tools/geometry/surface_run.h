@@ -31,11 +31,15 @@ RunOutputs run_and_write(const geometry::PointCloud& cloud, const geometry::Reco
 /// The same from a point file (any format of point_io.h; binary PLY streamed for MLS (geometry::reconstruct_file), with progress lines
 /// on stderr prefixed by `label`; under MPI the bricks are shared over `world` and only rank 0
 /// writes (the other ranks return empty outputs). metrics.json records `ranks` and `per_rank`.
+/// `resume` (one process only): the brick loop polls vc3d::interrupt_requested() (a signal then
+/// stops it at a brick boundary instead of ending the process) and skips the bricks it holds;
+/// when it stopped (resume->stopped), nothing is written and the outputs are empty.
 RunOutputs run_and_write_file(const std::filesystem::path& input, const geometry::ReconstructOptions& options,
                               const geometry::TriangleMesh* reference,
                               const geometry::MeshQualityOptions& quality_options,
                               const std::filesystem::path& out_dir, int image_size, const std::string& label,
-                              const World& world = {}, geometry::FileFormat mesh_format = geometry::FileFormat::ply);
+                              const World& world = {}, geometry::FileFormat mesh_format = geometry::FileFormat::ply,
+                              geometry::BrickResume* resume = nullptr);
 
 /// Writes the outputs of a finished reconstruction (mesh.<ply|obj|off> with vertex normals, float32
 /// binary for PLY; constraints.ply with f as the `quality` property and as colours; pictures;

@@ -88,6 +88,30 @@ struct Reconstruction {
 /// Progress of a long stage: `done` of `total` units (points, bricks) finished.
 using ReconstructProgress = std::function<void(const std::string& stage, std::int64_t done, std::int64_t total)>;
 
+/// One finished brick of an MLS reconstruction (marching cubes): what a stopped run keeps, and
+/// what a resumed run passes back instead of evaluating the brick again.
+struct FinishedBrick {
+  std::int64_t brick = 0;  ///< brick index (BrickLayout, x fastest)
+  GridMesh part;           ///< its trimmed keyed mesh; no faces: the brick holds no surface
+  bool active = false;     ///< it held part of the narrow band (counted in Reconstruction::bricks)
+  MlsGridStats stats;      ///< what evaluating it added (blocks, evaluated and outside vertices; radius 0)
+};
+
+/// Stopping the brick loop of an MLS reconstruction at a brick boundary, and resuming it.
+/// The parts of a brick depend only on the input and the options, and the bricks are welded in
+/// brick order, so a run resumed with the same input and options gives the uninterrupted mesh
+/// bit for bit. (CGAL's mesher and the reference methods have no bricks: they ignore it.)
+struct BrickResume {
+  /// In: bricks finished by an earlier run with the same input and options, in any order; they
+  /// are not evaluated again. Out, when `stopped`: every finished brick (those passed in and
+  /// this run's), in brick order.
+  std::vector<FinishedBrick> finished;
+  /// Polled before every brick that is evaluated; true stops the loop there (null: never).
+  std::function<bool()> stop;
+  /// Out: the loop stopped before its last brick; the returned Reconstruction then has no mesh.
+  bool stopped = false;
+};
+
 /// Reconstructs a surface from `cloud` (normals are estimated and oriented when it has none).
 /// MLS runs in bricks of options.brick_cells: its memory is the constraints, one brick and the
 /// mesh, never the dense grid.
@@ -107,8 +131,11 @@ void validate(const ReconstructOptions& options);
 /// to reconstruct(read_points(path), options) for MLS; the reference methods read the file whole.
 /// Refuses an estimate beyond the available memory as reconstruct does, once the points MLS
 /// keeps are known (after the binning pass).
+/// `resume` (optional): stop at a brick boundary when resume->stop() says so, and skip the bricks
+/// it holds as finished (see BrickResume); throws std::invalid_argument for a finished brick
+/// outside the grid's layout or given twice.
 Reconstruction reconstruct_file(const std::filesystem::path& path, const ReconstructOptions& options = {},
-                                const ReconstructProgress& progress = {});
+                                const ReconstructProgress& progress = {}, BrickResume* resume = nullptr);
 
 /// One process's share of an MLS reconstruction split over `count` processes.
 /// With oriented input (the file has normals), process `index` reads only points
@@ -151,8 +178,10 @@ struct BrickShare {
 /// reconstruct_file for one share of the work (share may be null: the whole grid, welded).
 /// The returned Reconstruction has no mesh when `share` is given; its counts (input points,
 /// MLS points, outliers) are the whole input's.
+/// `resume` as for reconstruct_file (one process: share null or of count 1).
 Reconstruction reconstruct_file_share(const std::filesystem::path& path, const ReconstructOptions& options,
-                                      BrickShare* share, const ReconstructProgress& progress = {});
+                                      BrickShare* share, const ReconstructProgress& progress = {},
+                                      BrickResume* resume = nullptr);
 
 /// Cuts layers holding `points_per_layer` points into `count` runs of consecutive layers with
 /// about equal point counts: count + 1 boundaries, from 0 to the number of layers, non-decreasing
@@ -197,9 +226,12 @@ struct BrickMeshes {
   std::int64_t outliers = 0;  ///< points dropped by options.outlier_neighbours
 };
 /// `owned` (optional, one flag per point): count only these points' outliers (a process's own
-/// points, not its halo's).
+/// points, not its halo's). `resume` (optional): bricks of `bricks` already finished are taken
+/// from it instead of evaluated, and resume->stop() may stop the loop (BrickResume); when it
+/// does, the returned parts are empty and resume->finished holds every finished brick.
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
-                            const ReconstructProgress& progress = {}, const std::vector<char>* owned = nullptr);
+                            const ReconstructProgress& progress = {}, const std::vector<char>* owned = nullptr,
+                            BrickResume* resume = nullptr);
 
 }  // namespace vc3d::geometry
