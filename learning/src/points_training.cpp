@@ -478,13 +478,13 @@ PointsExperiment run_points_experiment(
       PointsRunOptions o = base;
       o.variant = variant;
       o.train.loss = loss;
-      o.resume = false;
       const std::string name = run_name(variant, loss);
+      const std::filesystem::path checkpoint = checkpoint_for ? checkpoint_for(name) : std::filesystem::path();
+      // Resuming: a run that left a checkpoint continues from it (a finished one takes no step).
+      o.resume = base.resume && !checkpoint.empty() && std::filesystem::is_regular_file(checkpoint);
       std::function<void(const EpochRecord&)> progress;
       if (on_epoch) progress = [&](const EpochRecord& r) { on_epoch(name, r); };
-      experiment.runs.push_back(
-          {variant, loss,
-           run_points_training(o, checkpoint_for ? checkpoint_for(name) : std::filesystem::path(), progress, parallel)});
+      experiment.runs.push_back({variant, loss, run_points_training(o, checkpoint, progress, parallel)});
       if (on_run) on_run(experiment.runs.back());
     }
   // Mean-shape baselines from the clean training clouds, evaluated like the models.

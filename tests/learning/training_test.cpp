@@ -17,6 +17,7 @@
 #include <torch/serialize.h>
 
 #include <torch/types.h>
+#include <nlohmann/json.hpp>
 
 #include "compare_tensor.h"
 #include "vc3d/learning/chamfer_distance.h"
@@ -24,6 +25,7 @@
 #include "vc3d/common/interrupt.h"
 #include "vc3d/learning/points_training.h"
 #include "test_files.h"
+#include "test_process.h"
 
 namespace vl = vc3d::learning;
 namespace vt = vc3d::testing;
@@ -68,20 +70,8 @@ torch::Tensor flat_state(vl::ImageToPoints& model) {
   return torch::cat(parts);
 }
 
-// Starts `command` through /bin/sh (exec, so the PID is the tool's); stdout and stderr to `log`.
-pid_t spawn(const std::string& command, const std::filesystem::path& log) {
-  const std::string line = "exec " + command + " > " + log.string() + " 2>&1";
-  const char* argv[] = {"/bin/sh", "-c", line.c_str(), nullptr};
-  pid_t pid = 0;
-  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) return -1;
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using vc3d::testing::spawn;
+using vc3d::testing::wait_exit;
 
 int run(const std::string& cmd) {
   const int status = std::system((cmd + " > /dev/null 2>&1").c_str());
@@ -494,6 +484,58 @@ BOOST_AUTO_TEST_CASE(sigterm_saves_a_checkpoint_and_resume_matches_an_uninterrup
   BOOST_TEST(torch::equal(flat_state(ma), flat_state(mb)));
   BOOST_TEST(read_text(a / "history.csv").size() > 0);
   for (const auto& d : {data, a, b, log}) std::filesystem::remove_all(d);
+}
+
+BOOST_AUTO_TEST_CASE(sigterm_during_the_experiment_resumes_without_rerunning_finished_trainings) {
+  const std::string bin = VC3D_BIN_DIR;
+  const auto data = temp_dir("exp_sig_data"), a = temp_dir("exp_sig_a"), b = temp_dir("exp_sig_b");
+  const auto log = temp_dir("exp_sig_log"), resumed_log = temp_dir("exp_sig_log2");
+  BOOST_TEST_REQUIRE(make_tiny_cubes(data, 3, 8));
+  const std::string args = " experiment" + tiny_points_args(data, 2, 1) +
+                           " --set train.epochs=20 --set train.batch_size=2 --set train.eval_every=10"
+                           " --set output.checkpoint_every=1 --set output.grid_views=1 --set baseline.steps=5";
+  BOOST_TEST_REQUIRE(run(bin + "/vc3d-points" + args + " --output-dir " + a.string()) == 0);
+  // SIGTERM once the second training (clean_hausdorff) has finished an epoch.
+  const pid_t pid = spawn(bin + "/vc3d-points" + args + " --output-dir " + b.string(), log);
+  BOOST_TEST_REQUIRE(pid > 0);
+  for (int i = 0; i < 3000 && !std::filesystem::exists(b / "clean_hausdorff" / "history.csv"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ::kill(pid, SIGTERM);
+  const int code = wait_exit(pid);
+  const std::string text = read_text(log);
+  BOOST_TEST_REQUIRE(code == 143, text);
+  BOOST_TEST(text.find("checkpoint saved to " + b.string() + "/") != std::string::npos, text);
+  BOOST_TEST(text.find("resume with: vc3d-points experiment") != std::string::npos, text);
+  BOOST_TEST(text.find(" --resume") != std::string::npos, text);
+  BOOST_TEST(std::filesystem::exists(b / "clean_chamfer" / "metrics.json"));
+  BOOST_TEST(std::filesystem::exists(b / "clean_hausdorff" / "checkpoint.pt"));
+  BOOST_TEST(!std::filesystem::exists(b / "table.md"));
+  BOOST_TEST(!std::filesystem::exists(b / ".vc3d.lock"));
+  // Refused without --resume; --resume restores the finished training (no epoch of it is run
+  // again), continues the interrupted one and runs the rest.
+  BOOST_TEST(run(bin + "/vc3d-points" + args + " --output-dir " + b.string()) == 2);
+  BOOST_TEST_REQUIRE(std::system((bin + "/vc3d-points" + args + " --output-dir " + b.string() + " --resume > " +
+                                  resumed_log.string() + " 2>&1").c_str()) == 0);
+  const std::string resumed = read_text(resumed_log);
+  BOOST_TEST(resumed.find("clean_chamfer: resuming after epoch 20 of 20") != std::string::npos, resumed);
+  BOOST_TEST(resumed.find("clean_chamfer epoch") == std::string::npos, resumed);
+  // The same final metrics and parameters as the uninterrupted experiment (one thread).
+  const auto table_a = nlohmann::json::parse(read_text(a / "table.json")),
+             table_b = nlohmann::json::parse(read_text(b / "table.json"));
+  BOOST_TEST_REQUIRE(table_a.at("rows").size() == table_b.at("rows").size());
+  for (std::size_t i = 0; i < table_a.at("rows").size(); ++i)
+    BOOST_TEST(table_a["rows"][i].at("eval") == table_b["rows"][i].at("eval"), table_a["rows"][i].at("model"));
+  auto model_opts = tiny_run(data).model;
+  for (const char* r : {"clean_chamfer", "clean_hausdorff", "noisy_chamfer", "noisy_hausdorff"}) {
+    vl::ImageToPoints ma(model_opts), mb(model_opts);
+    torch::load(ma, (a / r / "checkpoint.pt").string());
+    torch::load(mb, (b / r / "checkpoint.pt").string());
+    BOOST_TEST(torch::equal(flat_state(ma), flat_state(mb)), r);
+    // The interrupted training's history has each epoch once.
+    const std::string csv = read_text(b / r / "history.csv");
+    BOOST_TEST(std::count(csv.begin(), csv.end(), '\n') == 21, r);  // header + 20 epochs
+  }
+  for (const auto& d : {data, a, b, log, resumed_log}) std::filesystem::remove_all(d);
 }
 
 BOOST_AUTO_TEST_SUITE_END()

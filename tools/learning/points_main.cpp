@@ -51,6 +51,9 @@ int main(int argc, char** argv) {
   train->add_option("--variant", variant, "training targets")->check(CLI::IsMember({"clean", "noisy"}));
   train->add_option("--loss", loss, "training loss")->check(CLI::IsMember({"chamfer", "hausdorff"}));
   experiment->add_option("--data", exp_data, "cube dataset folder (vc3d-cubes output)")->required();
+  experiment->add_flag("--resume", resume,
+                       "Continue an interrupted experiment: finished trainings are restored from their "
+                       "<output-dir>/<run>/checkpoint.pt, the interrupted one continues, the rest start");
   vc3d::tools::DataParallelOptions parallel;
   vc3d::tools::add_data_parallel_options(*train, parallel);
   vc3d::tools::add_data_parallel_options(*experiment, parallel);
@@ -72,15 +75,28 @@ int main(int argc, char** argv) {
     if (is_train) {
       o.variant = vl::parse_cube_variant(variant);
       o.train.loss = vl::parse_points_loss(loss);
-      o.resume = resume;
     }
+    o.resume = resume;
     vl::validate(o);  // every option, the split and meta.json, before anything is written
     const auto checkpoint = opts.output_dir / "checkpoint.pt";
+    // The experiment's trainings checkpoint into <output-dir>/<run>/checkpoint.pt.
+    const auto checkpoint_of = [&](const std::string& run) { return opts.output_dir / run / "checkpoint.pt"; };
     std::vector<vl::EpochRecord> before;
-    if (resume) {
+    std::map<std::string, std::vector<vl::EpochRecord>> before_of;  // the experiment's, by run
+    if (resume && is_train) {
       if (!std::filesystem::exists(checkpoint))
         throw vc3d::tools::UsageError("--resume: no checkpoint at " + checkpoint.string());
       before = vl::read_points_checkpoint(checkpoint).history;  // a corrupt one is bad input (exit 2)
+    } else if (resume) {
+      for (const auto v : {vl::CubeVariant::clean, vl::CubeVariant::noisy})
+        for (const auto l : {vl::PointsLoss::chamfer, vl::PointsLoss::hausdorff}) {
+          const std::string run = vl::run_name(v, l);
+          if (std::filesystem::exists(checkpoint_of(run)))
+            before_of[run] = vl::read_points_checkpoint(checkpoint_of(run)).history;  // corrupt: exit 2
+        }
+      if (before_of.empty())
+        throw vc3d::tools::UsageError("--resume: no checkpoint in " + opts.output_dir.string() +
+                                      "/<run>/ (only an interrupted experiment leaves one)");
     }
     // Data-parallel ranks (a world of one without launch variables): every rank trains on its
     // share of each batch, rank 0 alone writes the run folder.
@@ -98,7 +114,7 @@ int main(int argc, char** argv) {
     }
     vc3d::tools::RunStart start;
     start.resume = resume;
-    if (is_train) start.resume_hint = "--resume to continue its training";
+    start.resume_hint = is_train ? "--resume to continue its training" : "--resume to continue its trainings";
     if (group.is_root()) vc3d::tools::begin_run(opts, config, start);
     namespace pts = vc3d::tools::points;
     try {
@@ -120,17 +136,21 @@ int main(int argc, char** argv) {
         std::cerr << "vc3d-points: done in " << r.seconds << " s; eval CD " << r.final_eval.chamfer << " HD "
                   << r.final_eval.hausdorff << " F " << r.final_eval.fscore << "\n";
       } else if (!group.is_root()) {
-        vl::run_points_experiment(o, baseline_steps, {}, {}, {}, hooks);
+        vl::run_points_experiment(o, baseline_steps, checkpoint_of, {}, {}, hooks);
         group.barrier();
         return 0;
       } else {
         std::map<std::string, pts::RunLog> logs;
+        if (resume)
+          for (const auto& [run, history] : before_of)
+            std::cerr << "vc3d-points: " << run << ": resuming after epoch " << history.size() << " of "
+                      << o.train.epochs << "\n";
         const auto experiment = vl::run_points_experiment(
-            o, baseline_steps, [&](const std::string& run) { return opts.output_dir / run / "checkpoint.pt"; },
+            o, baseline_steps, checkpoint_of,
             [&](const std::string& run, const vl::EpochRecord& r) {
               auto it = logs.find(run);
               if (it == logs.end())
-                it = logs.emplace(run, pts::RunLog(opts.output_dir / run, run, o.train.epochs)).first;
+                it = logs.emplace(run, pts::RunLog(opts.output_dir / run, run, o.train.epochs, before_of[run])).first;
               it->second(r);
             },
             [&](const vl::PointsExperimentRun& run) {
@@ -145,7 +165,7 @@ int main(int argc, char** argv) {
         std::cerr << "vc3d-points: wrote " << (opts.output_dir / "table.md").string() << "\n";
       }
     } catch (const vc3d::Interrupted& e) {
-      if (!is_train) throw;  // the experiment is rerun from the start; its message says where it stopped
+      // The message names the epoch and the checkpoint (for the experiment, its run's folder).
       throw vc3d::Interrupted(e.signal(), std::string(e.what()) + "; resume with: " + vc3d::tools::resume_command());
     }
     return 0;

@@ -221,6 +221,12 @@ const PointsExperimentRun& find_run(const PointsExperiment& experiment, CubeVari
 /// training clouds, `baseline_steps` Adam steps). `on_epoch(run name, record)` follows each
 /// training, `on_run` sees each finished run. `parallel` trains every run data-parallel, as
 /// run_points_training does (every process calls this; give the callbacks on rank 0 only).
+/// With base.resume (an interrupted experiment continued), each run whose checkpoint exists
+/// continues from it: a finished run's last checkpoint restores its model and history without a
+/// training step (its result is the same, except `seconds`, the time of the restore), the
+/// interrupted run continues where it stopped, and runs without a checkpoint start afresh; every
+/// process then needs checkpoint_for and sees the same files. A SIGINT/SIGTERM during a training
+/// throws vc3d::Interrupted after saving that run's checkpoint (train_image_to_points).
 /// Throws std::invalid_argument for bad options.
 PointsExperiment run_points_experiment(
     const PointsRunOptions& base, int baseline_steps,
