@@ -1,13 +1,20 @@
 // Meshes of a field's density (vc3d-nerf export-mesh): an analytic ball, sampled densely and only
 // where an occupancy grid says, and the shipped lego weights against the visual hull of the
 // lego's training silhouettes.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 
 #include <boost/test/unit_test.hpp>
 
 #include "config.h"
 #include "density_mesh.h"
 #include "nerf_recipe.h"
+#include "test_files.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/geometry/marching_cubes.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/nerf.h"
@@ -154,6 +161,73 @@ BOOST_AUTO_TEST_CASE(shipped_lego_mesh_is_closed_and_fits_the_visual_hull_box) {
     BOOST_TEST(std::abs(lo[a] - hlo[a].item<double>()) < 0.05, "axis " << a << " min " << lo[a] << " vs " << hlo[a].item<double>());
     BOOST_TEST(std::abs(hi[a] - hhi[a].item<double>()) < 0.05, "axis " << a << " max " << hi[a] << " vs " << hhi[a].item<double>());
   }
+}
+
+BOOST_AUTO_TEST_CASE(memory_estimate_counts_the_sampled_vertices_and_refuses_up_front) {
+  BallField field;
+  const std::array<double, 6> box = {-1, -1, -1, 1, 1, 1};
+  rn::OccupancyGridOptions go;
+  go.aabb = box;
+  go.resolution = 16;
+  go.cell_fraction = 1.0;
+  rn::OccupancyGrid grid(go);
+  grid.update([&](const torch::Tensor& p) { return field.density(p); }, at::detail::getDefaultCPUGenerator(), true);
+  vt::DensityMeshOptions o;
+  o.resolution = 32;
+  o.threshold = 50;
+  // The sampled vertices are counted exactly as extract_density_mesh samples them.
+  const auto with_grid = vt::estimate_density_mesh_memory(field, box, &grid, o);
+  const auto dense = vt::estimate_density_mesh_memory(field, box, nullptr, o);
+  const auto sampled = vt::extract_density_mesh(field, box, &grid, {}, o).evaluated;
+  const auto all = vt::extract_density_mesh(field, box, nullptr, {}, o).evaluated;
+  const auto plain = [](std::int64_t n) {  // with thousands separators, as the message writes it
+    std::string digits = std::to_string(n);
+    for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
+    return digits;
+  };
+  BOOST_TEST(with_grid.detail.find(plain(sampled) + " of ") == 0, with_grid.detail);
+  BOOST_TEST(dense.detail.find(plain(all) + " of ") == 0, dense.detail);
+  BOOST_TEST(with_grid.what == "export-mesh --resolution 32");
+  BOOST_TEST(with_grid.bytes < dense.bytes);
+  // A finer grid costs more; 4096 on the whole box is the dense grid's values alone, 8 x 4099^3.
+  o.resolution = 64;
+  BOOST_TEST(vt::estimate_density_mesh_memory(field, box, &grid, o).bytes > with_grid.bytes);
+  o.resolution = 4096;
+  BOOST_TEST(vt::estimate_density_mesh_memory(field, box, nullptr, o).bytes > 8 * std::pow(4099.0, 3));
+  // Refused before any sampling under a small limit, with the estimate in the message.
+  o.resolution = 32;
+  vc3d::testing::MemoryLimit limit("1000000");  // 1 MB
+  BOOST_CHECK_THROW(vt::extract_density_mesh(field, box, &grid, {}, o), vc3d::InputError);
+}
+
+BOOST_AUTO_TEST_CASE(export_mesh_refuses_a_grid_beyond_memory_and_writes_nothing) {
+  const std::string tool = std::string(VC3D_BIN_DIR) + "/vc3d-nerf export-mesh --config " +
+                           std::string(VC3D_SOURCE_DIR) + "/configs/nerf_lego_fast.yaml --threads 1";
+  const fs::path out = fs::temp_directory_path() / ("vc3d_export_mesh_memory_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const fs::path log = out.string() + ".log";
+  auto run = [&](const std::string& args) {
+    const int status = std::system((tool + args + " --output-dir " + out.string() + " > " + log.string() + " 2>&1").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  {
+    // The shipped lego at resolution 64 needs about 68 MiB; 10 MB is refused.
+    vc3d::testing::MemoryLimit limit("10000000");
+    BOOST_TEST(run(" --resolution 64") == 2);
+    const std::string text = vc3d::testing::read_text(log);
+    BOOST_TEST(text.find("export-mesh --resolution 64 needs about") != std::string::npos, text);
+    BOOST_TEST(text.find("grid vertices sampled") != std::string::npos, text);
+    BOOST_TEST(!fs::exists(out));
+  }
+  {
+    // Resolution 4096 needs about 95 GiB: refused under 20 GB in about a second, nothing written.
+    vc3d::testing::MemoryLimit limit("20000000000");
+    const auto start = std::chrono::steady_clock::now();
+    BOOST_TEST(run(" --resolution 4096") == 2, vc3d::testing::read_text(log));
+    BOOST_TEST(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < 20);
+    BOOST_TEST(!fs::exists(out));
+  }
+  fs::remove(log);
 }
 
 BOOST_AUTO_TEST_SUITE_END()

@@ -1,6 +1,8 @@
 #include "density_mesh.h"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
@@ -9,6 +11,7 @@
 
 #include "vc3d/geometry/grid.h"
 #include "vc3d/geometry/marching_cubes.h"
+#include "vc3d/rendering/nerf/memory_estimate.h"
 
 namespace vc3d::tools::nerf {
 namespace {
@@ -26,6 +29,62 @@ void validate(const DensityMeshOptions& o) {
     throw std::invalid_argument("export-mesh block_size = " + std::to_string(o.block_size) +
                                 ", expected in [2, 32]");
   if (o.chunk < 1) throw std::invalid_argument("export-mesh chunk must be >= 1");
+}
+
+// Costs of estimate_density_mesh_memory, measured with /usr/bin/time -f %M on
+// `vc3d-nerf export-mesh --config configs/nerf_lego_fast.yaml --threads 2` (the shipped lego
+// weights; peak RSS): resolution 64 / 256 / 512 -> 279 / 365 / 788 MiB, with 30,880 / 723,956 /
+// 3,085,468 triangles and 79,360 / 2,768,384 / 18,756,608 sampled vertices. Resolution 64 is
+// the process itself (libtorch, the model, the occupancy grid's tables).
+//
+// Per triangle: the mesh's faces and vertices, marching cubes' edge-keyed vertex map, the edge
+// count of the open-edge check and the PLY's buffer: between 256 and 512, 442.6 MB more, of
+// which 128 MB are the sampled values (8 bytes a vertex) -> 133 bytes for each of the 2.36 M
+// more triangles.
+constexpr double kTriangleBytes = 135;
+// Triangles per resolution^2 (the surface in voxel units): the lego has 7.5 / 11.0 / 11.8 at 64 /
+// 256 / 512 (more detail resolved as the grid refines); 16 leaves a margin for busier scenes.
+// No more than kTrianglesPerVertex per sampled vertex (marching cubes makes at most 5 per cell,
+// far fewer on average: 0.16 to 0.39 on the lego).
+constexpr double kTrianglesPerArea = 16, kTrianglesPerVertex = 4;
+// Per sampled vertex: its value (double); per block: block_slot (int32), tile_value (double),
+// the active flag; per sampled block its base (3 x int64).
+constexpr double kValueBytes = 8, kBlockBytes = 12.125, kSampledBlockBytes = 24;
+// Per occupancy cell: the occupied flags as floats, max_pool3d's output, its int64 copy, the
+// three cumsums' temporaries and the summed-volume table (int64).
+constexpr double kOccupancyCellBytes = 4 + 4 + 8 + 3 * 8 + 8;
+// Per point of a chunk: its block-local index and position (int64 and double x 3), the float
+// copy the field reads, and sigma as float and double.
+constexpr double kChunkPointBytes = 24 + 24 + 12 + 4 + 8;
+
+// The grid of vertices and its blocks over `aabb` plus one voxel on every side (no values yet).
+geometry::SparseGrid make_layout(const std::array<double, 6>& aabb, const DensityMeshOptions& options) {
+  validate(options);
+  double longest = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (!(aabb[a + 3] > aabb[a]) || !std::isfinite(aabb[a]) || !std::isfinite(aabb[a + 3]))
+      throw std::invalid_argument("export-mesh box: min " + std::to_string(aabb[a]) + " and max " +
+                                  std::to_string(aabb[a + 3]) + " on axis " + std::to_string(a) +
+                                  ", expected finite with min < max");
+    longest = std::max(longest, aabb[a + 3] - aabb[a]);
+  }
+  geometry::SparseGrid sg;
+  sg.grid.voxel_size = longest / options.resolution;
+  for (int a = 0; a < 3; ++a) {
+    const double side = aabb[a + 3] - aabb[a];
+    sg.grid.cells[a] = static_cast<int>(std::ceil(side / sg.grid.voxel_size - 1e-9)) + 2;
+    sg.grid.origin[a] = 0.5 * (aabb[a] + aabb[a + 3]) - 0.5 * sg.grid.cells[a] * sg.grid.voxel_size;
+  }
+  sg.block_size = options.block_size;
+  const Eigen::Vector3i n = sg.grid.vertices();
+  for (int a = 0; a < 3; ++a) sg.blocks[a] = (n[a] + options.block_size - 1) / options.block_size;
+  return sg;
+}
+
+std::string plain(double n) {
+  std::string digits = std::to_string(static_cast<long long>(std::llround(n)));
+  for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
+  return digits;
 }
 
 // Per block (x fastest): whether it overlaps an occupied cell of `grid` or one of its
@@ -73,33 +132,51 @@ std::vector<bool> occupied_blocks(const geometry::SparseGrid& sg, const rn::Occu
   return out;
 }
 
+common::MemoryEstimate estimate_for(const rn::RadianceField& field, const geometry::SparseGrid& sg,
+                                    const std::vector<bool>& active, const rn::OccupancyGrid* grid,
+                                    const DensityMeshOptions& options) {
+  const double per_block = std::pow(double(options.block_size), 3);
+  const double blocks = double(sg.blocks.prod());
+  const double sampled = double(std::count(active.begin(), active.end(), true));
+  const double vertices = sampled * per_block;
+  const double r = options.resolution;
+  const double triangles = std::min(kTrianglesPerArea * r * r, kTrianglesPerVertex * vertices);
+  const double chunk = std::max<double>(double(options.chunk), per_block);
+  const auto field_options = rn::field_options(field);
+  const double per_point = kChunkPointBytes + (field_options ? rn::bytes_per_sample(*field_options, false) : 0.0);
+  const double cells = grid ? std::pow(double(grid->options().resolution), 3) : 0.0;
+  common::MemoryEstimate e;
+  e.bytes = common::saturate_bytes(vertices * kValueBytes + blocks * kBlockBytes + sampled * kSampledBlockBytes +
+                                   cells * kOccupancyCellBytes + chunk * per_point + triangles * kTriangleBytes);
+  e.what = "export-mesh --resolution " + std::to_string(options.resolution);
+  std::ostringstream d;
+  d << plain(vertices) << " of " << plain(double(sg.grid.vertex_count())) << " grid vertices sampled x 8 bytes, up to "
+    << plain(triangles) << " triangles x " << plain(kTriangleBytes) << " bytes, chunks of " << plain(chunk)
+    << " points x " << plain(per_point) << " bytes";
+  e.detail = d.str();
+  return e;
+}
+
 }  // namespace
+
+common::MemoryEstimate estimate_density_mesh_memory(const rn::RadianceField& field, const std::array<double, 6>& aabb,
+                                                    const rn::OccupancyGrid* grid,
+                                                    const DensityMeshOptions& options) {
+  const geometry::SparseGrid sg = make_layout(aabb, options);
+  const std::size_t n_blocks = std::size_t(sg.blocks.prod());
+  return estimate_for(field, sg, grid ? occupied_blocks(sg, *grid) : std::vector<bool>(n_blocks, true), grid,
+                      options);
+}
 
 DensityMesh extract_density_mesh(rn::RadianceField& field, const std::array<double, 6>& aabb,
                                  const rn::OccupancyGrid* grid, const rn::SceneTransform& transform,
                                  const DensityMeshOptions& options) {
-  validate(options);
-  double longest = 0;
-  for (int a = 0; a < 3; ++a) {
-    if (!(aabb[a + 3] > aabb[a]) || !std::isfinite(aabb[a]) || !std::isfinite(aabb[a + 3]))
-      throw std::invalid_argument("export-mesh box: min " + std::to_string(aabb[a]) + " and max " +
-                                  std::to_string(aabb[a + 3]) + " on axis " + std::to_string(a) +
-                                  ", expected finite with min < max");
-    longest = std::max(longest, aabb[a + 3] - aabb[a]);
-  }
-  geometry::SparseGrid sg;
-  sg.grid.voxel_size = longest / options.resolution;
-  for (int a = 0; a < 3; ++a) {
-    const double side = aabb[a + 3] - aabb[a];
-    sg.grid.cells[a] = static_cast<int>(std::ceil(side / sg.grid.voxel_size - 1e-9)) + 2;
-    sg.grid.origin[a] = 0.5 * (aabb[a] + aabb[a + 3]) - 0.5 * sg.grid.cells[a] * sg.grid.voxel_size;
-  }
+  geometry::SparseGrid sg = make_layout(aabb, options);
   const int B = options.block_size;
-  sg.block_size = B;
-  const Eigen::Vector3i n = sg.grid.vertices();
-  for (int a = 0; a < 3; ++a) sg.blocks[a] = (n[a] + B - 1) / B;
   const std::size_t n_blocks = std::size_t(sg.blocks.prod());
   const std::vector<bool> active = grid ? occupied_blocks(sg, *grid) : std::vector<bool>(n_blocks, true);
+  // Refused before the values are allocated and the field sampled.
+  common::require_memory(estimate_for(field, sg, active, grid, options));
   sg.block_slot.assign(n_blocks, -1);
   sg.tile_value.assign(n_blocks, 0.0);  // f = -sigma: zero density, outside the surface
   std::vector<std::int64_t> bases;      // per slot: the block's first vertex (x, y, z)

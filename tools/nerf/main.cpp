@@ -329,7 +329,16 @@ int run_export(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
 
 int run_export_mesh(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint,
                     const vc3d::tools::nerf::DensityMeshOptions& mesh_opts) {
-  auto [recipe, model] = start_model_run(opts, checkpoint);
+  // As start_model_run, with the memory estimate between loading the model (the occupancy grid
+  // says which blocks are sampled) and claiming the folder: a refusal writes nothing.
+  vc3d::tools::configure_threads(opts.threads);
+  auto config = vc3d::tools::load_config(opts);
+  const NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  config.check_all_used();
+  LoadedModel model = load_model(recipe, checkpoint);
+  vc3d::common::require_memory(vc3d::tools::nerf::estimate_density_mesh_memory(
+      *model.field, recipe.sampler.aabb, model.grid ? &*model.grid : nullptr, mesh_opts));
+  vc3d::tools::begin_run(opts, config);
   const auto t0 = std::chrono::steady_clock::now();
   const auto m = vc3d::tools::nerf::extract_density_mesh(
       *model.field, recipe.sampler.aabb, model.grid ? &*model.grid : nullptr, model.scene, mesh_opts);
