@@ -7,7 +7,6 @@
 #include <fstream>
 #include <thread>
 
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,6 +18,7 @@
 #include "fixture.h"
 #include "nerf_recipe.h"
 #include "test_files.h"
+#include "test_process.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
 #include "vc3d/rendering/nerf.h"
@@ -30,6 +30,8 @@ using vc3d::testing::TempDir;
 namespace {
 
 using vc3d::testing::read_text;
+using vc3d::testing::spawn;
+using vc3d::testing::wait_exit;
 
 struct Fixture {
   TempDir dir{"vc3d_nerf_fixture"};
@@ -62,21 +64,6 @@ std::unique_ptr<rn::NerfTrainer> make_trainer(const vc3d::tools::nerf::NerfRecip
   return std::make_unique<rn::NerfTrainer>(rn::make_field(r.field), r.sampler, r.occupancy, r.train,
                                            train.images.reshape({-1, 3}), o, d,
                                            vc3d::tools::nerf::background_tensor(r));
-}
-
-// Starts `command` through /bin/sh (exec, so the PID is the tool's); stdout and stderr to `log`.
-pid_t spawn(const std::string& command, const fs::path& log) {
-  const std::string line = "exec " + command + " > " + log.string() + " 2>&1";
-  const char* argv[] = {"/bin/sh", "-c", line.c_str(), nullptr};
-  pid_t pid = 0;
-  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) return -1;
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 torch::Tensor flat_parameters(rn::RadianceField& f) {
