@@ -33,3 +33,10 @@ target_include_directories(vc3d_geometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(vc3d_geometry PRIVATE ${PCL_DEFINITIONS})
 # The shared nanoflann wrapper (vc3d/detail/kd_tree.h), private to the libraries.
 target_include_directories(vc3d_geometry PRIVATE ${PROJECT_SOURCE_DIR}/common/private)
+
+# Sanitized builds (`make test-sanitize`): CGAL's Poisson header forms a reference from a null
+# pointer (tests/sanitize/ubsan.supp); its one translation unit may recover from null reports
+# so that the suppression file can silence that one. Other reports still halt.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[a-z,]*undefined")
+  set_source_files_properties(src/cgal_poisson.cpp PROPERTIES COMPILE_OPTIONS -fsanitize-recover=null)
+endif()

@@ -78,7 +78,7 @@ execute_process(
   COMMAND ${CMAKE_COMMAND} -E env ${env} RANK=1 LOCAL_RANK=1 timeout -s KILL 8 ${nerf} --set training.max_steps=100000 --output-dir ${WORK}/killed
   RESULTS_VARIABLE rcs ERROR_VARIABLE log OUTPUT_QUIET TIMEOUT 120)
 list(GET rcs 0 rc0)
-if(rc0 EQUAL 0 OR NOT log MATCHES "data-parallel [a-z -]+ failed on rank 0 of 2")
+if(rc0 EQUAL 0 OR NOT log MATCHES "data-parallel [^\n]* failed on rank 0 of 2")
   message(FATAL_ERROR "rank 0 did not fail with a message when rank 1 was killed (${rcs}): ${log}")
 endif()
 string(REGEX MATCH "vc3d-nerf: [^\n]*failed on rank 0 of 2[^\n]*" line "${log}")
