@@ -137,7 +137,11 @@ PointCloud read_xyz_points(const fs::path& path, const PlyReadOptions& options, 
   while (reader.next(line)) {
     const int n = parse_numbers(line, v, 6);
     if (first && n == 1 && v[0] >= 0 && v[0] == std::floor(v[0])) {
-      declared = static_cast<long long>(v[0]);  // CGAL's optional leading point count
+      // CGAL's optional leading point count; above 2^53 a double holds no exact count (and no
+      // file that many points), and converting it could overflow.
+      if (!(v[0] <= 9007199254740992.0))
+        reader.fail("the first line declares " + line + " points; expected a point count below 2^53");
+      declared = static_cast<long long>(v[0]);
       first = false;
       continue;
     }

@@ -202,6 +202,19 @@ BOOST_AUTO_TEST_CASE(xyz_as_cgal_writes_it) {
   fs::remove_all(dir);
 }
 
+// Found by fuzz_points: a leading "count" line of 55 digits converted to long long overflowed
+// (UBSan: outside the range of representable values); it is refused with the line number.
+BOOST_AUTO_TEST_CASE(fuzz_regression_huge_leading_point_count) {
+  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/xyz_huge_point_count.xyz";
+  try {
+    vc3d::geometry::read_points(file);
+    BOOST_FAIL("expected std::invalid_argument");
+  } catch (const std::invalid_argument& e) {
+    BOOST_TEST(std::string(e.what()).find("expected a point count below 2^53") != std::string::npos,
+               e.what());
+  }
+}
+
 BOOST_AUTO_TEST_CASE(meshes_round_trip_in_ply_off_and_obj_with_normals) {
   const auto dir = test::temp_dir("mesh_io");
   TriangleMesh mesh = octahedron();
