@@ -2,7 +2,9 @@
 // 0/1/2, a sweep of support and resolution, and every reference method, against a scanned mesh.
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -11,6 +13,7 @@
 #include "surface_run.h"
 #include "tool_main.h"
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/interrupt.h"
 #include "vc3d/geometry/ply_io.h"
 
 namespace {
@@ -81,21 +84,77 @@ std::vector<Setting> make_settings(const g::ReconstructOptions& base, bool quick
   return settings;
 }
 
-// Runs every setting; a reference library that fails is a result too (PCL's Poisson is known to).
-std::vector<Row> run_settings(const std::vector<Setting>& settings, const g::PointCloud& cloud, const g::TriangleMesh& ref,
-                              const g::MeshQualityOptions& quality, const std::filesystem::path& out, int image_size) {
+// What the runs of an experiment depend on besides their setting's name: runs/experiment.json,
+// compared by --resume before it reuses a finished run.
+nlohmann::json describe_experiment(const std::string& in, const std::string& reference, bool quick,
+                                   const vc3d::tools::Config& config) {
+  return {{"input", std::filesystem::absolute(in).lexically_normal().string()},
+          {"reference", std::filesystem::absolute(reference).lexically_normal().string()},
+          {"quick", quick},
+          {"config", config.to_yaml()}};
+}
+
+// --resume: the settings whose runs/<name>/metrics.json exists (a finished run, or a failure it
+// recorded), read back; throws UsageError when runs/ belongs to another input or options.
+std::map<std::string, Row> read_finished(const std::vector<Setting>& settings, const std::filesystem::path& runs,
+                                         const nlohmann::json& description) {
+  std::map<std::string, Row> finished;
+  const std::filesystem::path described = runs / "experiment.json";
+  if (!std::filesystem::exists(described)) return finished;
+  std::ifstream in(described);
+  const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
+  if (before != description)
+    throw vc3d::tools::UsageError("--resume: " + described.string() +
+                                  " was written by an experiment with another input or options; run without "
+                                  "--resume and with --overwrite to start again");
+  for (const Setting& st : settings) {
+    const std::filesystem::path dir = runs / st.name;
+    if (!std::filesystem::exists(dir / "metrics.json")) continue;
+    std::ifstream m(dir / "metrics.json");
+    const nlohmann::json metrics = nlohmann::json::parse(m, nullptr, false);
+    if (metrics.is_object() && metrics.contains("error")) {
+      finished[st.name] = Row{st, {}};
+      finished[st.name].out.metrics = metrics;
+    } else {
+      finished[st.name] = Row{st, s::read_outputs(dir)};
+    }
+  }
+  return finished;
+}
+
+// Runs every setting not in `finished`; a reference library that fails is a result too (PCL's
+// Poisson is known to), recorded in its runs/<name>/metrics.json. Each run's folder is complete
+// once its metrics.json is written: a signal stops the loop after the run in progress.
+std::vector<Row> run_settings(const std::vector<Setting>& settings, std::map<std::string, Row> finished,
+                              const g::PointCloud& cloud, const g::TriangleMesh& ref,
+                              const g::MeshQualityOptions& quality, const std::filesystem::path& runs,
+                              int image_size) {
   std::vector<Row> rows;
+  vc3d::InterruptibleScope interruptible;
   for (std::size_t i = 0; i < settings.size(); ++i) {
-    std::cerr << "vc3d-surface-experiment: [" << i + 1 << "/" << settings.size() << "] " << settings[i].name << "\n";
+    const std::string progress = "[" + std::to_string(i + 1) + "/" + std::to_string(settings.size()) + "] ";
+    if (auto it = finished.find(settings[i].name); it != finished.end()) {
+      std::cerr << "vc3d-surface-experiment: " << progress << settings[i].name << " (finished before, read back)\n";
+      rows.push_back(std::move(it->second));
+      continue;
+    }
+    std::cerr << "vc3d-surface-experiment: " << progress << settings[i].name << "\n";
+    const std::filesystem::path dir = runs / settings[i].name;
     try {
-      rows.push_back({settings[i], s::run_and_write(cloud, settings[i].options, &ref, quality,
-                                                    out / "runs" / settings[i].name, image_size)});
+      rows.push_back({settings[i], s::run_and_write(cloud, settings[i].options, &ref, quality, dir, image_size)});
+    } catch (const vc3d::Interrupted&) {
+      throw;
     } catch (const std::runtime_error& e) {
       std::cerr << "vc3d-surface-experiment: " << settings[i].name << " failed: " << e.what() << "\n";
       Row failed{settings[i], {}};
       failed.out.metrics = {{"method", settings[i].name}, {"error", e.what()}};
+      std::filesystem::create_directories(dir);
+      s::write_json(dir / "metrics.json", failed.out.metrics);
       rows.push_back(failed);
     }
+    if (vc3d::interrupt_requested() && i + 1 < settings.size())
+      throw vc3d::tools::interrupted_with_checkpoint(
+          "run " + std::to_string(i + 1) + " of " + std::to_string(settings.size()), runs);
   }
   return rows;
 }
@@ -305,10 +364,13 @@ int main(int argc, char** argv) {
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts, false, true);
   std::string input, reference;
-  bool quick = false;
+  bool quick = false, resume = false;
   app.add_option("--input", input, "Oriented point cloud PLY (default: the shipped bunny)");
   app.add_option("--reference", reference, "Reference mesh PLY (ground truth)")->required();
   app.add_flag("--quick", quick, "Fewer settings (degrees 0/1/2 at resolution 96, two references)");
+  app.add_flag("--resume", resume,
+               "Continue an interrupted experiment in --output-dir: its finished runs (runs/<name>/metrics.json) "
+               "are read back, the others run");
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     vc3d::tools::configure_threads(opts.threads);
     auto config = vc3d::tools::load_config(opts, "{}");
@@ -319,13 +381,28 @@ int main(int argc, char** argv) {
     quality.samples = config.get<int>("metrics.samples", quick ? 30000 : 100000);
     quality.seed = config.get<std::uint32_t>("metrics.seed", quality.seed);
     const int image_size = config.get<int>("images.size", 400);
+    vc3d::tools::check_count("images.size", image_size, 64, 4096);
+    vc3d::tools::check_count("metrics.samples", quality.samples, 1, 100000000);
     config.check_all_used();
-    vc3d::tools::write_resolved_config(opts, config);
+    g::validate(base);
 
+    // Every input is read and checked before anything is written.
     const std::string in = input.empty() ? vc3d::tools::data_path("bunny/bunny_3dvc_hw2_normals.ply").string() : input;
     const g::PointCloud cloud = g::read_ply_points(in);
     const g::TriangleMesh ref = g::read_ply_mesh(reference);
-    const std::vector<Row> rows = run_settings(make_settings(base, quick), cloud, ref, quality, opts.output_dir, image_size);
+    const std::vector<Setting> settings = make_settings(base, quick);
+    const std::filesystem::path runs = opts.output_dir / "runs";
+    const nlohmann::json description = describe_experiment(in, reference, quick, config);
+    std::map<std::string, Row> finished;
+    if (resume) finished = read_finished(settings, runs, description);  // bad: exit 2
+
+    vc3d::tools::begin_run(opts, config, vc3d::tools::RunStart{resume, "--resume to continue it"});
+    std::filesystem::create_directories(runs);
+    s::write_json(runs / "experiment.json", description);
+    if (resume)
+      std::cerr << "vc3d-surface-experiment: resuming with " << finished.size() << " of " << settings.size()
+                << " runs finished in " << runs.string() << "\n";
+    const std::vector<Row> rows = run_settings(settings, std::move(finished), cloud, ref, quality, runs, image_size);
     write_tables(opts.output_dir, rows);
     write_pictures(opts.output_dir, cloud, rows, image_size);
     vc3d::write_text_atomically(opts.output_dir / "answers.md", answers(rows, in, cloud, reference, base, quality));

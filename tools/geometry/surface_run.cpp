@@ -2,11 +2,13 @@
 
 #include <sys/resource.h>
 
+#include <fstream>
 #include <memory>
 
 #include "progress.h"
 #include "surface_render.h"
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/vertex_normals.h"
@@ -27,6 +29,24 @@ nlohmann::json to_json(const geometry::MeshQuality& q) {
           {"normal_consistency", q.normal_consistency},
           {"signed_offset", q.signed_offset},
           {"reference_diagonal", q.diagonal}};
+}
+
+geometry::MeshQuality quality_from_json(const nlohmann::json& j) {
+  geometry::MeshQuality q;
+  q.chamfer = j.at("chamfer").get<double>();
+  q.chamfer_rel = j.at("chamfer_rel_diagonal").get<double>();
+  q.accuracy = j.at("accuracy").get<double>();
+  q.completeness = j.at("completeness").get<double>();
+  q.hausdorff = j.at("hausdorff").get<double>();
+  q.hausdorff_rel = j.at("hausdorff_rel_diagonal").get<double>();
+  q.fscore = j.at("fscore").get<double>();
+  q.precision = j.at("precision").get<double>();
+  q.recall = j.at("recall").get<double>();
+  q.tau = j.at("fscore_tau").get<double>();
+  q.normal_consistency = j.at("normal_consistency").get<double>();
+  q.signed_offset = j.at("signed_offset").get<double>();
+  q.diagonal = j.at("reference_diagonal").get<double>();
+  return q;
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
@@ -181,6 +201,54 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
   }
   write_json(out_dir / "metrics.json", m);
   out.metrics = m;
+  return out;
+}
+
+RunOutputs read_outputs(const std::filesystem::path& out_dir) {
+  namespace g = geometry;
+  const std::filesystem::path metrics_path = out_dir / "metrics.json";
+  RunOutputs out;
+  try {
+    std::ifstream in(metrics_path);
+    if (!in) throw InputError(metrics_path.string() + ": cannot be read");
+    out.metrics = nlohmann::json::parse(in);
+    const nlohmann::json& m = out.metrics;
+    g::Reconstruction& r = out.reconstruction;
+    r.mesh = g::read_ply_mesh(out_dir / "mesh.ply");
+    if (r.mesh.faces.rows() != m.at("triangles").get<Eigen::Index>())
+      throw InputError((out_dir / "mesh.ply").string() + " holds " + std::to_string(r.mesh.faces.rows()) +
+                       " triangles; metrics.json records " + m.at("triangles").dump());
+    if (std::filesystem::exists(out_dir / "constraints.ply")) {
+      const g::PointCloud c = g::read_ply_points(out_dir / "constraints.ply");
+      r.constraints.points = c.points;
+      r.constraints.values = c.quality;
+    }
+    r.input_points = m.at("input_points").get<std::int64_t>();
+    r.normals_estimated = m.at("normals_estimated").get<bool>();
+    r.normals_flipped = m.at("normals_flipped").get<bool>();
+    if (m.contains("voxel_size")) {  // MLS
+      r.grid.voxel_size = m.at("voxel_size").get<double>();
+      const auto& cells = m.at("voxel_count");
+      r.grid.cells = {cells.at("x").get<int>(), cells.at("y").get<int>(), cells.at("z").get<int>()};
+      const auto& origin = m.at("grid_origin");
+      r.grid.origin = {origin.at(0).get<double>(), origin.at(1).get<double>(), origin.at(2).get<double>()};
+      r.mls_stats.radius = m.at("support_radius").get<double>();
+      r.mls_points = m.at("mls_points").get<std::int64_t>();
+      r.binned = m.at("binned").get<bool>();
+      r.bricks = m.at("bricks").at("with_band").get<std::int64_t>();
+      const auto& band = m.at("narrow_band");
+      r.mls_stats.active_blocks = band.at("active_blocks").get<std::int64_t>();
+      r.mls_stats.total_blocks = band.at("total_blocks").get<std::int64_t>();
+      r.mls_stats.evaluated_vertices = band.at("evaluated_vertices").get<std::int64_t>();
+      r.mls_stats.outside_vertices = band.at("outside_vertices").get<std::int64_t>();
+      r.constraints.initial_epsilon = m.at("epsilon").at("initial").get<double>();
+    }
+    for (const auto& [name, seconds] : m.at("time_s").items()) r.stages.push_back({name, seconds.get<double>()});
+    r.total_seconds = m.at("total_time_s").get<double>();
+    if (m.contains("quality")) out.quality = quality_from_json(m.at("quality"));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(metrics_path.string() + ": " + e.what());
+  }
   return out;
 }
 

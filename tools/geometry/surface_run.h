@@ -51,11 +51,21 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
                          const std::filesystem::path& out_dir, int image_size,
                          geometry::FileFormat mesh_format = geometry::FileFormat::ply);
 
+/// The outputs write_outputs() wrote into `out_dir`, read back: mesh.ply (PLY only), constraints.ply
+/// (when present; f from its `quality` property), and from metrics.json the quality, grid, MLS
+/// statistics, counts and stage times. The mesh's faces are the triangles the run measured; the
+/// constraints and vertices are the float32 copies the files hold. Throws vc3d::InputError (or
+/// the PLY reader's errors) for a missing or malformed file. Stage times come back ordered by name.
+RunOutputs read_outputs(const std::filesystem::path& out_dir);
+
 /// Peak resident memory of this process so far (bytes; getrusage).
 std::int64_t peak_rss_bytes();
 
 /// JSON object of a MeshQuality.
 nlohmann::json to_json(const geometry::MeshQuality& q);
+
+/// The MeshQuality of a to_json() object. Throws nlohmann::json::exception for a missing key.
+geometry::MeshQuality quality_from_json(const nlohmann::json& j);
 
 /// Writes `json` (pretty-printed) atomically.
 void write_json(const std::filesystem::path& path, const nlohmann::json& json);
