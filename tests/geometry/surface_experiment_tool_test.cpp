@@ -87,10 +87,11 @@ BOOST_AUTO_TEST_CASE(sigterm_stops_after_a_run_and_resume_gives_the_same_tables)
   const int code = vt::wait_exit(pid);
   const std::string text = vt::read_text(log);
   BOOST_TEST_REQUIRE(code == 143, text);
-  BOOST_TEST(text.find("interrupted by SIGTERM at run ") != std::string::npos, text);
-  BOOST_TEST(text.find(" of 5; checkpoint saved to " + (b / "runs").string()) != std::string::npos, text);
-  BOOST_TEST(text.find("resume with: vc3d-surface-experiment") != std::string::npos, text);
-  BOOST_TEST(text.find(" --resume") != std::string::npos, text);
+  // "interrupted by SIGTERM at run 1 of 5; checkpoint saved to <b>/runs; resume with: ... --resume"
+  for (const std::string& part : {std::string("interrupted by SIGTERM at run "),
+                                  " of 5; checkpoint saved to " + (b / "runs").string(),
+                                  std::string("resume with: vc3d-surface-experiment"), std::string(" --resume")})
+    BOOST_TEST(text.find(part) != std::string::npos, part << " in: " << text);
   BOOST_TEST(fs::exists(b / "runs/mls-d0/metrics.json"));
   BOOST_TEST(!fs::exists(b / "runs/pcl-greedy/metrics.json"));
   for (const char* f : {"table.md", "table.csv", "answers.md", ".vc3d.lock"}) BOOST_TEST(!fs::exists(b / f), f);

@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <memory>
+#include <utility>
 
 #include "progress.h"
 #include "surface_render.h"
@@ -15,37 +16,35 @@
 
 namespace vc3d::tools::surface {
 
+namespace {
+
+// The metrics.json key of each MeshQuality field (to_json and quality_from_json).
+const std::pair<const char*, double geometry::MeshQuality::*> kQualityKeys[] = {
+    {"chamfer", &geometry::MeshQuality::chamfer},
+    {"chamfer_rel_diagonal", &geometry::MeshQuality::chamfer_rel},
+    {"accuracy", &geometry::MeshQuality::accuracy},
+    {"completeness", &geometry::MeshQuality::completeness},
+    {"hausdorff", &geometry::MeshQuality::hausdorff},
+    {"hausdorff_rel_diagonal", &geometry::MeshQuality::hausdorff_rel},
+    {"fscore", &geometry::MeshQuality::fscore},
+    {"precision", &geometry::MeshQuality::precision},
+    {"recall", &geometry::MeshQuality::recall},
+    {"fscore_tau", &geometry::MeshQuality::tau},
+    {"normal_consistency", &geometry::MeshQuality::normal_consistency},
+    {"signed_offset", &geometry::MeshQuality::signed_offset},
+    {"reference_diagonal", &geometry::MeshQuality::diagonal}};
+
+}  // namespace
+
 nlohmann::json to_json(const geometry::MeshQuality& q) {
-  return {{"chamfer", q.chamfer},
-          {"chamfer_rel_diagonal", q.chamfer_rel},
-          {"accuracy", q.accuracy},
-          {"completeness", q.completeness},
-          {"hausdorff", q.hausdorff},
-          {"hausdorff_rel_diagonal", q.hausdorff_rel},
-          {"fscore", q.fscore},
-          {"precision", q.precision},
-          {"recall", q.recall},
-          {"fscore_tau", q.tau},
-          {"normal_consistency", q.normal_consistency},
-          {"signed_offset", q.signed_offset},
-          {"reference_diagonal", q.diagonal}};
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [key, field] : kQualityKeys) j[key] = q.*field;
+  return j;
 }
 
 geometry::MeshQuality quality_from_json(const nlohmann::json& j) {
   geometry::MeshQuality q;
-  q.chamfer = j.at("chamfer").get<double>();
-  q.chamfer_rel = j.at("chamfer_rel_diagonal").get<double>();
-  q.accuracy = j.at("accuracy").get<double>();
-  q.completeness = j.at("completeness").get<double>();
-  q.hausdorff = j.at("hausdorff").get<double>();
-  q.hausdorff_rel = j.at("hausdorff_rel_diagonal").get<double>();
-  q.fscore = j.at("fscore").get<double>();
-  q.precision = j.at("precision").get<double>();
-  q.recall = j.at("recall").get<double>();
-  q.tau = j.at("fscore_tau").get<double>();
-  q.normal_consistency = j.at("normal_consistency").get<double>();
-  q.signed_offset = j.at("signed_offset").get<double>();
-  q.diagonal = j.at("reference_diagonal").get<double>();
+  for (const auto& [key, field] : kQualityKeys) q.*field = j.at(key).get<double>();
   return q;
 }
 
