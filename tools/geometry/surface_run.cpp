@@ -2,31 +2,50 @@
 
 #include <sys/resource.h>
 
+#include <fstream>
 #include <memory>
+#include <utility>
 
 #include "progress.h"
 #include "surface_render.h"
 #include "vc3d/common/atomic_file.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/vertex_normals.h"
 
 namespace vc3d::tools::surface {
 
+namespace {
+
+// The metrics.json key of each MeshQuality field (to_json and quality_from_json).
+const std::pair<const char*, double geometry::MeshQuality::*> kQualityKeys[] = {
+    {"chamfer", &geometry::MeshQuality::chamfer},
+    {"chamfer_rel_diagonal", &geometry::MeshQuality::chamfer_rel},
+    {"accuracy", &geometry::MeshQuality::accuracy},
+    {"completeness", &geometry::MeshQuality::completeness},
+    {"hausdorff", &geometry::MeshQuality::hausdorff},
+    {"hausdorff_rel_diagonal", &geometry::MeshQuality::hausdorff_rel},
+    {"fscore", &geometry::MeshQuality::fscore},
+    {"precision", &geometry::MeshQuality::precision},
+    {"recall", &geometry::MeshQuality::recall},
+    {"fscore_tau", &geometry::MeshQuality::tau},
+    {"normal_consistency", &geometry::MeshQuality::normal_consistency},
+    {"signed_offset", &geometry::MeshQuality::signed_offset},
+    {"reference_diagonal", &geometry::MeshQuality::diagonal}};
+
+}  // namespace
+
 nlohmann::json to_json(const geometry::MeshQuality& q) {
-  return {{"chamfer", q.chamfer},
-          {"chamfer_rel_diagonal", q.chamfer_rel},
-          {"accuracy", q.accuracy},
-          {"completeness", q.completeness},
-          {"hausdorff", q.hausdorff},
-          {"hausdorff_rel_diagonal", q.hausdorff_rel},
-          {"fscore", q.fscore},
-          {"precision", q.precision},
-          {"recall", q.recall},
-          {"fscore_tau", q.tau},
-          {"normal_consistency", q.normal_consistency},
-          {"signed_offset", q.signed_offset},
-          {"reference_diagonal", q.diagonal}};
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [key, field] : kQualityKeys) j[key] = q.*field;
+  return j;
+}
+
+geometry::MeshQuality quality_from_json(const nlohmann::json& j) {
+  geometry::MeshQuality q;
+  for (const auto& [key, field] : kQualityKeys) q.*field = j.at(key).get<double>();
+  return q;
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
@@ -181,6 +200,54 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
   }
   write_json(out_dir / "metrics.json", m);
   out.metrics = m;
+  return out;
+}
+
+RunOutputs read_outputs(const std::filesystem::path& out_dir) {
+  namespace g = geometry;
+  const std::filesystem::path metrics_path = out_dir / "metrics.json";
+  RunOutputs out;
+  try {
+    std::ifstream in(metrics_path);
+    if (!in) throw InputError(metrics_path.string() + ": cannot be read");
+    out.metrics = nlohmann::json::parse(in);
+    const nlohmann::json& m = out.metrics;
+    g::Reconstruction& r = out.reconstruction;
+    r.mesh = g::read_ply_mesh(out_dir / "mesh.ply");
+    if (r.mesh.faces.rows() != m.at("triangles").get<Eigen::Index>())
+      throw InputError((out_dir / "mesh.ply").string() + " holds " + std::to_string(r.mesh.faces.rows()) +
+                       " triangles; metrics.json records " + m.at("triangles").dump());
+    if (std::filesystem::exists(out_dir / "constraints.ply")) {
+      const g::PointCloud c = g::read_ply_points(out_dir / "constraints.ply");
+      r.constraints.points = c.points;
+      r.constraints.values = c.quality;
+    }
+    r.input_points = m.at("input_points").get<std::int64_t>();
+    r.normals_estimated = m.at("normals_estimated").get<bool>();
+    r.normals_flipped = m.at("normals_flipped").get<bool>();
+    if (m.contains("voxel_size")) {  // MLS
+      r.grid.voxel_size = m.at("voxel_size").get<double>();
+      const auto& cells = m.at("voxel_count");
+      r.grid.cells = {cells.at("x").get<int>(), cells.at("y").get<int>(), cells.at("z").get<int>()};
+      const auto& origin = m.at("grid_origin");
+      r.grid.origin = {origin.at(0).get<double>(), origin.at(1).get<double>(), origin.at(2).get<double>()};
+      r.mls_stats.radius = m.at("support_radius").get<double>();
+      r.mls_points = m.at("mls_points").get<std::int64_t>();
+      r.binned = m.at("binned").get<bool>();
+      r.bricks = m.at("bricks").at("with_band").get<std::int64_t>();
+      const auto& band = m.at("narrow_band");
+      r.mls_stats.active_blocks = band.at("active_blocks").get<std::int64_t>();
+      r.mls_stats.total_blocks = band.at("total_blocks").get<std::int64_t>();
+      r.mls_stats.evaluated_vertices = band.at("evaluated_vertices").get<std::int64_t>();
+      r.mls_stats.outside_vertices = band.at("outside_vertices").get<std::int64_t>();
+      r.constraints.initial_epsilon = m.at("epsilon").at("initial").get<double>();
+    }
+    for (const auto& [name, seconds] : m.at("time_s").items()) r.stages.push_back({name, seconds.get<double>()});
+    r.total_seconds = m.at("total_time_s").get<double>();
+    if (m.contains("quality")) out.quality = quality_from_json(m.at("quality"));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(metrics_path.string() + ": " + e.what());
+  }
   return out;
 }
 
