@@ -46,7 +46,12 @@ test: test-deps build
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
 FUZZ_TARGETS := ply points blender config checkpoint cube_meta
-SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+# EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen would switch to its own aligned allocator, whose
+# frees do not match the allocations of the uninstrumented PCL (heap-buffer-overflow in
+# GreedyProjectionTriangulation's destructor); glibc's malloc is 16-byte aligned, as Eigen assumes
+# without ASan.
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer \
+  -DEIGEN_MALLOC_ALREADY_ALIGNED=1
 SAN_ENV := ASAN_OPTIONS=detect_leaks=0:detect_container_overflow=0:abort_on_error=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$(CURDIR)/tests/sanitize/ubsan.supp
 
