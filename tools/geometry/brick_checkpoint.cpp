@@ -41,6 +41,7 @@ class Reader {
   void take(T* data, std::size_t count) {
     const std::size_t size = count * sizeof(T);
     if (count > end_ || size > end_ - at_) throw std::runtime_error("it ends early");
+    if (size == 0) return;  // an empty array's data() may be null, which memcpy must not get
     std::memcpy(data, bytes_.data() + at_, size);
     at_ += size;
   }
