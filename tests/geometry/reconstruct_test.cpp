@@ -11,6 +11,7 @@
 #include <boost/test/unit_test.hpp>
 
 #include "test_util.h"
+#include "time_bound.h"
 #include "vc3d/geometry/mesh_quality.h"
 #include "vc3d/geometry/offset_constraints.h"
 #include "vc3d/geometry/ply_io.h"
@@ -208,7 +209,7 @@ BOOST_AUTO_TEST_CASE(bunny_degree_1_resolution_128_beats_cgal_poisson) {
   MeshQualityOptions q;
   q.samples = 30000;
   const MeshQuality qm = mesh_quality(mls.mesh, ref, q), qp = mesh_quality(poisson.mesh, ref, q);
-  BOOST_TEST(mls.total_seconds < 10.0);
+  BOOST_TEST(mls.total_seconds < 10.0 * vc3d::testing::kTimeBoundScale);
   BOOST_TEST(qm.chamfer < qp.chamfer);
   BOOST_TEST(qm.fscore >= qp.fscore - 0.005);
   // Untrimmed and with tiles meshed, the sign rule closes the scan's holes.
