@@ -1,6 +1,8 @@
 // OccupancyGrid against per-cell loops: cell centres, where updates evaluate the density, the
-// bitfield of a density that is constant on each cell (exact answer), decay, partial updates.
+// bitfield of a density that is constant on each cell (exact answer), decay, partial updates,
+// an update shared over processes against one process's.
 #include <cmath>
+#include <vector>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <boost/test/unit_test.hpp>
@@ -89,6 +91,45 @@ BOOST_AUTO_TEST_CASE(a_partial_update_evaluates_a_fraction_of_the_cells) {
   copy.set_estimates(grid.estimates());
   BOOST_TEST(torch::equal(copy.occupied(), grid.occupied()));
   BOOST_CHECK_THROW(copy.set_estimates(torch::zeros({G, G, G + 1})), c10::Error);
+}
+
+BOOST_AUTO_TEST_CASE(an_update_shared_over_processes_equals_one_process_update) {
+  // Three "processes" each evaluate their third of the drawn cells; `sum` adds their vectors
+  // (computed first, as an all-reduce would deliver them). Every grid then equals the grid of
+  // one process that evaluated all cells, bit for bit.
+  const int G = 8, parts = 3;
+  auto options = box_options(G);
+  options.cell_fraction = 0.3;
+  auto density = [](const torch::Tensor& p) { return 100 * torch::exp(-(p * p).sum(1)); };
+  const auto seeded = [] { return at::detail::createCPUGenerator(5); };
+  rn::OccupancyGrid one(options);
+  one.update(density, seeded());
+  const std::int64_t k = std::int64_t(0.3 * G * G * G);
+  std::vector<torch::Tensor> vectors(parts);
+  for (int part = 0; part < parts; ++part) {
+    rn::OccupancyGrid probe(options);
+    std::int64_t evaluated = 0;
+    probe.update([&](const torch::Tensor& p) { evaluated += p.size(0); return density(p); }, seeded(),
+                 false, {part, parts, [&](torch::Tensor& d) { vectors[std::size_t(part)] = d.clone(); }});
+    const std::int64_t begin = k * part / parts, end = k * (part + 1) / parts;
+    BOOST_TEST(evaluated == end - begin);
+    const torch::Tensor& v = vectors[std::size_t(part)];
+    BOOST_TEST_REQUIRE(v.numel() == k);
+    BOOST_TEST(v.narrow(0, 0, begin).abs().sum().item<double>() == 0.0);
+    BOOST_TEST(v.narrow(0, end, k - end).abs().sum().item<double>() == 0.0);
+    BOOST_TEST(v.narrow(0, begin, end - begin).min().item<double>() > 0.0);
+  }
+  for (int part = 0; part < parts; ++part) {
+    rn::OccupancyGrid grid(options);
+    grid.update(density, seeded(), false,
+                {part, parts, [&](torch::Tensor& d) { d.copy_(vectors[0] + vectors[1] + vectors[2]); }});
+    BOOST_TEST(torch::equal(grid.estimates(), one.estimates()));
+    BOOST_TEST(torch::equal(grid.occupied(), one.occupied()));
+  }
+  rn::OccupancyGrid grid(options);
+  BOOST_CHECK_THROW(grid.update(density, seeded(), false, {3, 3, [](torch::Tensor&) {}}), std::invalid_argument);
+  BOOST_CHECK_THROW(grid.update(density, seeded(), false, {0, 2, nullptr}), std::invalid_argument);
+  BOOST_CHECK_THROW(grid.update(density, seeded(), false, {0, 0, nullptr}), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(bad_options_are_rejected) {

@@ -116,6 +116,31 @@ BOOST_AUTO_TEST_CASE(fast_field_fits_the_fixture) {
   BOOST_TEST(loss < 0.3 * trivial, "loss " << loss << " vs background-only " << trivial);
 }
 
+BOOST_AUTO_TEST_CASE(a_process_of_a_parallel_run_reports_its_grid_and_sync_time) {
+  // Rank 1 of 2 evaluates half of the refreshed cells; without the hook that sums them it would
+  // keep a grid of its half, so it refuses to step.
+  Fixture fx;
+  auto r = small_recipe("nerf_lego_fast.yaml");
+  r.train.rank = 1;
+  r.train.world_size = 2;
+  const auto train = rn::load_blender_split(fx.dir.path, "train", r.data);
+  auto trainer = make_trainer(r, train);
+  BOOST_CHECK_THROW(trainer->step(), std::logic_error);
+  int sums = 0, syncs = 0;
+  trainer->set_step_hooks({[&](const std::vector<torch::Tensor>&) { ++syncs; },
+                           [&](torch::Tensor& d) { ++sums; d.mul_(2); }});
+  const rn::StepStats s = trainer->step();  // step 0 refreshes the grid (warm-up: every cell)
+  BOOST_TEST(sums == 1);
+  BOOST_TEST(syncs == 1);
+  BOOST_TEST(s.n_rays == 32);
+  BOOST_TEST(s.grid_seconds > 0);
+  BOOST_TEST(s.sync_seconds >= 0);
+  BOOST_TEST(s.grid_seconds + s.sync_seconds <= s.seconds);
+  const auto s1 = trainer->step();  // no refresh at step 1
+  BOOST_TEST(s1.grid_seconds == 0);
+  BOOST_TEST(sums == 1);
+}
+
 BOOST_AUTO_TEST_CASE(resume_gives_the_uninterrupted_result) {
   Fixture fx;
   torch::set_num_threads(1);  // atomic float adds in other orders would differ in the last bits

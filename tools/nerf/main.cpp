@@ -143,13 +143,14 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
               << " rays per step\n";
   }
   // Identical state on every rank: rank 0's at the start and on resume (broadcast), the
-  // gradients averaged, the occupancy grid's refresh taken from rank 0, one stop decision.
+  // gradients averaged, the occupancy grid's refresh shared (each rank evaluates its part of
+  // the cells, the densities summed), one stop decision.
   rn::TrainingHooks hooks;
   if (group.distributed()) {
     hooks.synchronize = [&](std::vector<torch::Tensor>& t) { group.broadcast(t, 0); };
     hooks.any = [&](bool stop) { return group.any(stop); };
     trainer.set_step_hooks({[&](const std::vector<torch::Tensor>& p) { group.average_gradients(p); },
-                            [&](torch::Tensor& e) { group.broadcast({e}, 0); }});
+                            [&](torch::Tensor& d) { group.all_reduce(d, vc3d::learning::ReduceOp::sum); }});
   }
   if (!root) {
     const rn::TrainingSummary summary =
@@ -208,6 +209,10 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
                    {"ranks", group.world_size()},
                    {"allreduce_bytes_per_step", double(reduced.bytes) / reduce_steps},
                    {"allreduce_ms_per_step", 1e3 * reduced.seconds / reduce_steps},
+                   {"steps_run", summary.steps_run},
+                   {"step_seconds", summary.step_seconds},
+                   {"grid_update_seconds", summary.grid_seconds},
+                   {"gradient_sync_seconds", summary.sync_seconds},
                    {"field", trainer.field().describe()}}}});
   vc3d::write_text_atomically(log_path, log.dump(1));
   trainer.save_weights(opts.output_dir / "weights.pt");

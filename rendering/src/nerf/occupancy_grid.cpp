@@ -41,7 +41,12 @@ torch::Tensor OccupancyGrid::cell_centers() const {
 }
 
 void OccupancyGrid::update(const std::function<torch::Tensor(const torch::Tensor&)>& density,
-                           at::Generator generator, bool all_cells) {
+                           at::Generator generator, bool all_cells, const GridUpdateShare& share) {
+  common::require(share.parts >= 1, "GridUpdateShare.parts", share.parts, ">= 1");
+  common::require(share.part >= 0 && share.part < share.parts, "GridUpdateShare.part", share.part,
+                  "in [0, parts = " + std::to_string(share.parts) + ")");
+  if (share.parts > 1 && !share.sum)
+    throw std::invalid_argument("GridUpdateShare: `sum` is needed when parts > 1");
   torch::NoGradGuard no_grad;
   const std::int64_t g = options_.resolution;
   const std::int64_t cells = g * g * g;
@@ -59,12 +64,20 @@ void OccupancyGrid::update(const std::function<torch::Tensor(const torch::Tensor
   const auto lo = torch::tensor({options_.aabb[0], options_.aabb[1], options_.aabb[2]}, torch::kFloat);
   const auto hi = torch::tensor({options_.aabb[3], options_.aabb[4], options_.aabb[5]}, torch::kFloat);
   const auto points = lo + unit * (hi - lo);
-  torch::Tensor sigma;
+  const std::int64_t k = points.size(0);
+  const std::int64_t begin = k * share.part / share.parts, end = k * (share.part + 1) / share.parts;
   const std::int64_t chunk = 1 << 16;
   std::vector<torch::Tensor> parts;
-  for (std::int64_t s = 0; s < points.size(0); s += chunk)
-    parts.push_back(density(points.narrow(0, s, std::min(chunk, points.size(0) - s))).to(torch::kFloat));
-  sigma = torch::cat(parts).view({-1});
+  for (std::int64_t s = begin; s < end; s += chunk)
+    parts.push_back(density(points.narrow(0, s, std::min(chunk, end - s))).to(torch::kFloat).view({-1}));
+  torch::Tensor sigma = parts.empty() ? torch::zeros({0}, torch::kFloat) : torch::cat(parts);
+  if (share.parts > 1) {
+    torch::Tensor all = torch::zeros({k}, torch::kFloat);
+    all.narrow(0, begin, end - begin).copy_(sigma);
+    share.sum(all);
+    TORCH_CHECK(all.sizes() == torch::IntArrayRef{k}, "GridUpdateShare.sum changed the shape");
+    sigma = all;
+  }
   auto flat = estimates_.view({-1});
   // Decay every known estimate, then keep the larger of decayed and fresh values at the
   // evaluated cells (a never-evaluated cell takes the fresh value).

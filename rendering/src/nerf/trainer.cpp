@@ -183,18 +183,24 @@ double NerfTrainer::learning_rate(std::int64_t step) const {
 StepStats NerfTrainer::step() {
   const auto start = std::chrono::steady_clock::now();
   // The grid refresh draws from the step's stream on every process (the same cells everywhere),
-  // then the rays, as one process does.
+  // then the rays, as one process does; each process evaluates its share of the cells.
   at::Generator gen = step_generator(options_.seed, step_);
+  double grid_seconds = 0;
   if (grid_ && step_ % options_.occupancy_update_every == 0) {
+    if (options_.world_size > 1 && !hooks_.sum_grid_density)
+      throw std::logic_error("NerfTrainer: a run of " + std::to_string(options_.world_size) +
+                             " processes needs StepHooks::sum_grid_density");
+    const auto grid_start = std::chrono::steady_clock::now();
+    GridUpdateShare share;
+    share.part = options_.rank;
+    share.parts = options_.world_size;
+    share.sum = hooks_.sum_grid_density;
     field_->eval();
     grid_->update([&](const torch::Tensor& p) { return field_->density(p); }, gen,
-                  step_ < options_.occupancy_warmup_steps);
+                  step_ < options_.occupancy_warmup_steps, share);
     field_->train();
-    if (hooks_.after_grid_update) {
-      torch::Tensor estimates = grid_->estimates().clone();
-      hooks_.after_grid_update(estimates);
-      grid_->set_estimates(estimates);
-    }
+    grid_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - grid_start).count();
   }
   // Every process draws the step's whole batch, as one process does, and trains on its slice;
   // it then skips the renderer's per-ray draws of the rays before the slice (one per ray for
@@ -219,7 +225,13 @@ StepStats NerfTrainer::step() {
                                    grid_ ? &*grid_ : nullptr, background_, true, gen);
   const auto loss = torch::mse_loss(r.rgb, target);
   loss.backward();
-  if (hooks_.after_backward) hooks_.after_backward(field_->parameters());
+  double sync_seconds = 0;
+  if (hooks_.after_backward) {
+    const auto sync_start = std::chrono::steady_clock::now();
+    hooks_.after_backward(field_->parameters());
+    sync_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - sync_start).count();
+  }
   optimizer_->step();
   StepStats stats;
   stats.step = step_;
@@ -229,6 +241,8 @@ StepStats NerfTrainer::step() {
   stats.n_rays = share;
   stats.n_samples = r.n_samples;
   stats.n_density_samples = r.n_density_samples;
+  stats.grid_seconds = grid_seconds;
+  stats.sync_seconds = sync_seconds;
   ++step_;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   elapsed_ += stats.seconds;

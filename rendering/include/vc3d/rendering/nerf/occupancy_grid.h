@@ -26,6 +26,18 @@ struct OccupancyGridOptions {
 /// Throws std::invalid_argument naming the first bad field.
 void validate(const OccupancyGridOptions& options);
 
+/// How processes that keep one grid between them (data-parallel training) share an update's
+/// density evaluations: every process draws the same K cells and points, evaluates those of its
+/// part, [K * part / parts, K * (part + 1) / parts), leaves zeros at the others and passes the
+/// (K) vector to `sum`, which must add the processes' vectors in place (an all-reduce sum).
+/// Every process then applies the densities one process would have computed (each entry is one
+/// process's value plus zeros, so exactly), and the grids stay identical.
+struct GridUpdateShare {
+  int part = 0;   // this process, in [0, parts)
+  int parts = 1;  // processes sharing the update, >= 1 (1: no sharing, `sum` unused)
+  std::function<void(torch::Tensor& density)> sum;  // needed when parts > 1
+};
+
 /// State reused across training steps, hence a class.
 class OccupancyGrid {
  public:
@@ -34,9 +46,12 @@ class OccupancyGrid {
   /// One update: decays every estimate, evaluates `density` (points (K, 3) world -> (K) density)
   /// at a uniformly random point in K = cell_fraction * G^3 random cells (all cells when
   /// `all_cells`), takes the maximum of decayed and new values, and rebuilds the bitfield.
-  /// Randomness from `generator`. The density callback runs without autograd.
+  /// Randomness from `generator`. The density callback runs without autograd, on chunks of at
+  /// most 2^16 points. With `share.parts` > 1 this process evaluates only its part of the K
+  /// points (GridUpdateShare); throws std::invalid_argument for a part outside [0, parts) or a
+  /// missing `sum`.
   void update(const std::function<torch::Tensor(const torch::Tensor&)>& density,
-              at::Generator generator, bool all_cells = false);
+              at::Generator generator, bool all_cells = false, const GridUpdateShare& share = {});
 
   /// (G, G, G) bool, indexed [x][y][z] over the box.
   const torch::Tensor& occupied() const { return occupied_; }

@@ -64,10 +64,12 @@ struct StepHooks {
   /// whose grad() hold this process's gradients of its batch share: average them over the
   /// processes here (an all-reduce sum divided by world_size), in place.
   std::function<void(const std::vector<torch::Tensor>& parameters)> after_backward;
-  /// Called after each occupancy-grid refresh with the grid's (G, G, G) float32 estimates: make
-  /// them agree over the processes here (e.g. an all-reduce max), in place; the occupied
-  /// bitfield is rebuilt from them after the call.
-  std::function<void(torch::Tensor& estimates)> after_grid_update;
+  /// Called in each occupancy-grid refresh of a run of world_size > 1 processes with the (K)
+  /// float32 densities of the refreshed cells: this process evaluated its share of them
+  /// (GridUpdateShare) and left zeros at the others; sum the vectors over the processes here,
+  /// in place (an all-reduce sum). Every process then applies the same densities, so the grids
+  /// agree without sending them. Needed when world_size > 1 and the trainer has a grid.
+  std::function<void(torch::Tensor& density)> sum_grid_density;
 };
 
 /// Throws std::invalid_argument naming the first bad field.
@@ -83,6 +85,8 @@ struct StepStats {
   std::int64_t n_samples = 0;          // samples evaluated with gradient
   std::int64_t n_density_samples = 0;  // density-only samples (early-stop pass, coarse pass)
   double seconds = 0;            // wall time of the step (grid update included)
+  double grid_seconds = 0;       // of which the occupancy-grid refresh (0 on steps without one)
+  double sync_seconds = 0;       // of which StepHooks::after_backward (the gradient all-reduce)
 };
 
 /// Training state (field, optimiser, occupancy grid, step), reused across steps: a class.

@@ -49,6 +49,11 @@ struct TrainingSummary {
   double elapsed_s = 0;        // training wall time (seconds)
   double final_val_psnr = 0;   // after the last step (NaN: no validation views, or interrupted)
   bool interrupted = false;    // a signal stopped the loop; checkpoint.pt holds its state
+  // The steps of this call alone (not those before a resume), from StepStats:
+  std::int64_t steps_run = 0;  // steps taken
+  double step_seconds = 0;     // their wall time (seconds)
+  double grid_seconds = 0;     // of which occupancy-grid refreshes
+  double sync_seconds = 0;     // of which StepHooks::after_backward (the gradient all-reduce)
 };
 
 /// Callbacks of run_training; each may be empty.
