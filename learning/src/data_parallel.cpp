@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cstdlib>
 #include <sstream>
+#include <thread>
 #include <utility>
 
 #include <c10/util/Exception.h>
@@ -172,17 +174,35 @@ struct ProcessGroup::Impl {
   }
 
 #ifdef VC3D_WITH_GLOO
-  // Runs one collective and waits for it; any failure becomes a DistributedError.
-  template <typename Start>
-  void run(const std::string& what, Start&& start) {
+  // Waits for a collective: polls it, yielding the core, for up to 50 ms, then blocks. The
+  // collectives of a training step take milliseconds; a blocking wait lets this process's core
+  // go idle, and on a virtual machine its caches are then cold when it wakes (docs/distributed.md:
+  // the NeRF step of 2 ranks on 2 cores, 37.3 ms blocking against 32.2 ms polling).
+  static void wait_for(c10d::Work& work) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(50);
+    while (!work.isCompleted() && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+    work.wait();
+  }
+
+  // Starts every collective of `starts` (in flight together, up to gloo_threads at once), then
+  // waits for each; any failure becomes a DistributedError.
+  void run_all(const std::string& what,
+               const std::vector<std::function<c10::intrusive_ptr<c10d::Work>()>>& starts) {
     try {
-      c10::intrusive_ptr<c10d::Work> work = start();
-      work->wait();
+      std::vector<c10::intrusive_ptr<c10d::Work>> works;
+      for (const auto& start : starts) works.push_back(start());
+      for (const auto& work : works) wait_for(*work);
     } catch (const DistributedError&) {
       throw;
     } catch (const std::exception& e) {
       fail(what, first_line(e));
     }
+  }
+
+  // Runs one collective and waits for it.
+  template <typename Start>
+  void run(const std::string& what, Start&& start) {
+    run_all(what, {std::function<c10::intrusive_ptr<c10d::Work>()>(std::forward<Start>(start))});
   }
 
   void all_reduce_flat(torch::Tensor& flat, c10d::ReduceOp op, const std::string& what) {
@@ -323,39 +343,52 @@ AllReduceStats ProcessGroup::average_gradients(const std::vector<torch::Tensor>&
     impl_->gradients_checked = true;
   }
   const double inv_world = 1.0 / world_size();
-  // Consecutive gradients of one dtype, up to bucket_bytes each (a larger tensor alone).
+  // Buckets of consecutive gradients of one dtype, up to bucket_bytes each (a larger tensor
+  // alone, all-reduced in place), all in flight at once.
+  struct Bucket {
+    torch::Tensor flat;
+    std::size_t first = 0, last = 0;  // gradients [first, last) copied into `flat`
+    bool in_place = false;
+  };
+  std::vector<Bucket> buckets;
+  const auto limit = static_cast<std::size_t>(impl_->options.bucket_bytes);
   std::size_t i = 0;
   while (i < grads.size()) {
     std::size_t j = i;
-    std::int64_t bytes = 0;
+    std::size_t bytes = 0;
     while (j < grads.size() && grads[j].scalar_type() == grads[i].scalar_type() &&
-           (j == i || bytes + grads[j].nbytes() <= static_cast<std::size_t>(impl_->options.bucket_bytes))) {
-      bytes += static_cast<std::int64_t>(grads[j].nbytes());
+           (j == i || bytes + grads[j].nbytes() <= limit)) {
+      bytes += grads[j].nbytes();
       ++j;
     }
-    const bool single = j == i + 1 && grads[i].is_contiguous();
-    torch::Tensor flat;
-    if (single) {
-      flat = grads[i].view({-1});  // all-reduced in place
+    if (j == i + 1 && grads[i].is_contiguous()) {
+      buckets.push_back({grads[i].view({-1}), i, j, true});
     } else {
       std::vector<torch::Tensor> parts;
       for (std::size_t k = i; k < j; ++k) parts.push_back(grads[k].reshape({-1}));
-      flat = torch::cat(parts);
+      buckets.push_back({torch::cat(parts), i, j, false});
     }
-    impl_->all_reduce_flat(flat, c10d::ReduceOp::SUM, "gradient all-reduce");
-    flat.mul_(inv_world);
-    if (!single) {
-      std::int64_t offset = 0;
-      for (std::size_t k = i; k < j; ++k) {
-        const std::int64_t n = grads[k].numel();
-        grads[k].copy_(flat.narrow(0, offset, n).view_as(grads[k]));
-        offset += n;
-      }
-    }
-    stats.bytes += bytes;
-    ++stats.buckets;
+    stats.bytes += static_cast<std::int64_t>(bytes);
     i = j;
   }
+  std::vector<std::vector<at::Tensor>> lists;
+  for (const Bucket& b : buckets) lists.push_back({b.flat});
+  std::vector<std::function<c10::intrusive_ptr<c10d::Work>()>> starts;
+  c10d::AllreduceOptions opts;
+  opts.reduceOp = c10d::ReduceOp::SUM;
+  for (auto& list : lists) starts.push_back([&] { return impl_->group->allreduce(list, opts); });
+  impl_->run_all("gradient all-reduce", starts);
+  for (const Bucket& b : buckets) {
+    b.flat.mul_(inv_world);
+    if (b.in_place) continue;
+    std::int64_t offset = 0;
+    for (std::size_t k = b.first; k < b.last; ++k) {
+      const std::int64_t n = grads[k].numel();
+      grads[k].copy_(b.flat.narrow(0, offset, n).view_as(grads[k]));
+      offset += n;
+    }
+  }
+  stats.buckets = static_cast<int>(buckets.size());
 #endif
   stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

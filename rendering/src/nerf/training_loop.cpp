@@ -64,11 +64,17 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
   int acc_n = 0;
   TrainingSummary summary;
   InterruptibleScope interruptible;  // a signal stops the loop after its step
-  // Stop decisions taken by every process alike (TrainingHooks::any).
+  // Stop decisions taken by every process alike (TrainingHooks::any): one exchange after each
+  // step (a signal or the time budget), a second only when it says stop, to agree on which.
   auto agreed = [&](bool stop) { return hooks.any ? hooks.any(stop) : stop; };
-  auto out_of_time = [&] { return budget_s > 0 && agreed(trainer.elapsed_seconds() >= budget_s); };
-  while (trainer.steps_done() < total && !out_of_time()) {
+  auto over_budget = [&] { return budget_s > 0 && trainer.elapsed_seconds() >= budget_s; };
+  bool stop = agreed(over_budget());
+  while (trainer.steps_done() < total && !stop) {
     const StepStats st = trainer.step();
+    ++summary.steps_run;
+    summary.step_seconds += st.seconds;
+    summary.grid_seconds += st.grid_seconds;
+    summary.sync_seconds += st.sync_seconds;
     acc.loss += st.loss;
     acc.samples_per_ray += double(st.n_samples) / st.n_rays;
     acc.density_samples_per_ray += double(st.n_density_samples) / st.n_rays;
@@ -90,10 +96,13 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
       acc = TrainingProgress();
       acc_n = 0;
     }
-    if (agreed(interrupt_requested())) {
-      save(last);
-      summary.interrupted = true;
-      break;
+    if (agreed(interrupt_requested() || over_budget())) {
+      if (agreed(interrupt_requested())) {
+        save(last);
+        summary.interrupted = true;
+        break;
+      }
+      stop = true;  // out of time: the checkpoints below, then the end of the run
     }
     if (k % options.checkpoint_every == 0) save(last);
     while (!pending.empty() && trainer.elapsed_seconds() >= pending.front() * 60) {
