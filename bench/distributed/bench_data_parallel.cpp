@@ -3,7 +3,7 @@
 // and of the points model (configs/points.yaml). Prints JSON on stdout.
 //
 //   vc3d-bench-data-parallel [--nproc N] [--steps S] [--points-steps P] [--threads T]
-//       [--nerf-data lego_400 --nerf-steps K]
+//       [--nerf-data lego_400 --nerf-steps K [--nerf-resume CHECKPOINT]]
 //   (ranks: --mode allreduce|points, --bucket B, --out F)
 //
 // Without launch variables it counts the parameters, measures which fraction of the grid table's
@@ -14,7 +14,9 @@
 // recipe's training step (P timed steps) at 1 rank x 1 thread, 2 ranks x 1 thread and 1 rank x 2
 // threads: samples/s and scaling efficiency = 2-rank samples/s / (2 x 1-rank 1-thread samples/s).
 // With --nerf-data, the same three for vc3d-nerf train on the fast recipe (K steps): steps/s,
-// rays/s, all-reduce time and bytes per step, scaling efficiency.
+// rays/s, all-reduce time and bytes per step, scaling efficiency; with --nerf-resume, K steps
+// from that checkpoint (the trained regime) instead of from step 0; --nerf-repeats R rounds of
+// the layouts in turn, the efficiency from each layout's median.
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -40,6 +42,7 @@
 #include "vc3d/learning/local_launch.h"
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/grid_encoding.h"
+#include "vc3d/rendering/nerf/trainer.h"
 
 namespace vl = vc3d::learning;
 namespace vn = vc3d::rendering::nerf;
@@ -213,30 +216,49 @@ int run_points_rank(int steps, const std::string& out) {
 }
 
 // vc3d-nerf train on the fast recipe for `steps` steps at `ranks` x `threads` (the tool next to
-// this benchmark, no validation); its train_log.json summary gives the training time (grid
-// updates included, data loading not).
-json nerf_training(const std::filesystem::path& data, int steps, int ranks, int threads,
-                   const std::filesystem::path& dir) {
+// this benchmark, no validation); from step 0, or with `resume` (a checkpoint of a run of the
+// recipe, beside its config.yaml, command.txt and train_log.json) from that checkpoint. Its
+// train_log.json summary gives the time of these steps (grid refreshes and all-reduces included,
+// data loading not) and their split.
+json nerf_training(const std::filesystem::path& data, const std::filesystem::path& resume, int steps,
+                   int ranks, int threads, const std::filesystem::path& dir) {
   const auto exe = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "vc3d-nerf";
   const auto out = dir / ("nerf_" + std::to_string(ranks) + "x" + std::to_string(threads));
+  std::filesystem::remove_all(out);
+  std::int64_t first = 0;
+  std::string resume_flag;
+  if (!resume.empty()) {
+    std::filesystem::create_directories(out);
+    for (const char* name : {"config.yaml", "command.txt", "train_log.json"})
+      std::filesystem::copy_file(resume.parent_path() / name, out / name);
+    std::filesystem::copy_file(resume, out / "checkpoint.pt");
+    vn::GridField field(lego_fast_field());
+    first = vn::load_field_checkpoint(resume, field, nullptr);
+    resume_flag = " --resume";
+  }
   const std::string command =
       exe.string() + " train --config " + VC3D_SOURCE_DIR_BENCH + "/configs/nerf_lego_fast.yaml --data " +
-      data.string() + " --output-dir " + out.string() + " --threads " + std::to_string(threads) +
-      " --nproc " + std::to_string(ranks) + " --set training.max_steps=" + std::to_string(steps) +
-      " --set training.n_val_views=0 --set training.checkpoint_interval=100000 > /dev/null 2>&1";
+      data.string() + " --output-dir " + out.string() + resume_flag + " --threads " + std::to_string(threads) +
+      " --nproc " + std::to_string(ranks) + " --set training.max_steps=" + std::to_string(first + steps) +
+      " --set training.n_val_views=0 --set training.checkpoint_interval=100000 --max-minutes 1000 > " +
+      (out.string() + ".log") + " 2>&1";
   if (std::system(command.c_str()) != 0) throw std::runtime_error("failed: " + command);
   std::ifstream in(out / "train_log.json");
   const json log = json::parse(in);
   const json summary = log.back()["summary"];
-  const double seconds = summary["elapsed_s"].get<double>();
+  const double n = summary["steps_run"].get<double>();
+  const double seconds = summary["step_seconds"].get<double>();
   const int batch = 2048;
   return {{"ranks", ranks},
           {"threads_per_rank", threads},
-          {"steps", summary["steps"]},
+          {"first_step", first},
+          {"steps", n},
           {"training_seconds", seconds},
-          {"steps_per_s", summary["steps"].get<double>() / seconds},
-          {"rays_per_s", summary["steps"].get<double>() * batch / seconds},
-          {"allreduce_ms_per_step", summary.value("allreduce_ms_per_step", 0.0)},
+          {"steps_per_s", n / seconds},
+          {"rays_per_s", n * batch / seconds},
+          {"ms_per_step", 1e3 * seconds / n},
+          {"grid_update_ms_per_step", 1e3 * summary["grid_update_seconds"].get<double>() / n},
+          {"allreduce_ms_per_step", 1e3 * summary["gradient_sync_seconds"].get<double>() / n},
           {"allreduce_bytes_per_step", summary.value("allreduce_bytes_per_step", 0.0)}};
 }
 
@@ -247,19 +269,22 @@ int main(int argc, char** argv) {
     int nproc = 2, steps = 30, threads = 1;
     std::int64_t bucket = 25 << 20;
     std::string out, mode = "allreduce";
-    int points_steps = 10, nerf_steps = 0;
-    std::string nerf_data;
+    int points_steps = 10, nerf_steps = 0, nerf_repeats = 1;
+    std::string nerf_data, nerf_resume;
     for (int i = 1; i < argc; ++i)
       if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
         std::cout << "vc3d-bench-data-parallel: gradient all-reduce and training throughput of data-parallel ranks on "
                      "this machine (JSON on stdout)\n"
                      "Usage: vc3d-bench-data-parallel [--nproc N] [--steps S] [--points-steps P] [--threads T]\n"
-                     "       [--nerf-data DIR --nerf-steps K]\n"
+                     "       [--nerf-data DIR --nerf-steps K [--nerf-resume CHECKPOINT] [--nerf-repeats R]]\n"
                      "  --nproc N         ranks of the all-reduce timing (default 2)\n"
                      "  --steps S         timed all-reduce steps (default 30)\n"
                      "  --points-steps P  timed steps of the points recipe per layout (default 10)\n"
                      "  --threads T       threads per rank of the all-reduce timing (default 1)\n"
                      "  --nerf-data DIR   also time vc3d-nerf train's fast recipe on this dataset for K steps\n"
+                     "  --nerf-resume F   ... from this checkpoint of a fast-recipe run (config.yaml, command.txt and\n"
+                     "                    train_log.json beside it), e.g. a trained regime; default: from step 0\n"
+                     "  --nerf-repeats R  rounds of the three NeRF layouts, in turn; efficiency from the medians (default 1)\n"
                      "Layouts timed: 1 rank x 1 thread, 2 ranks x 1 thread, 1 rank x 2 threads; scaling efficiency =\n"
                      "2-rank throughput / (2 x 1-rank 1-thread throughput).\n";
         return 0;
@@ -279,11 +304,18 @@ int main(int argc, char** argv) {
       else if (a == "--points-steps") points_steps = std::stoi(argv[i + 1]);
       else if (a == "--nerf-steps") nerf_steps = std::stoi(argv[i + 1]);
       else if (a == "--nerf-data") nerf_data = argv[i + 1];
+      else if (a == "--nerf-resume") nerf_resume = argv[i + 1];
+      else if (a == "--nerf-repeats") nerf_repeats = std::stoi(argv[i + 1]);
       else {
         std::cerr << "vc3d-bench-data-parallel: unknown option " << a
-                  << "; expected --nproc, --steps, --threads, --points-steps, --nerf-data, --nerf-steps (see --help)\n";
+                  << "; expected --nproc, --steps, --threads, --points-steps, --nerf-data, --nerf-steps, "
+                     "--nerf-resume, --nerf-repeats (see --help)\n";
         return 2;
       }
+    }
+    if (nerf_repeats < 1) {
+      std::cerr << "vc3d-bench-data-parallel: --nerf-repeats " << nerf_repeats << "; expected >= 1\n";
+      return 2;
     }
     at::set_num_threads(threads);
     if (vl::launched_as_rank()) {
@@ -362,15 +394,24 @@ int main(int argc, char** argv) {
       report["points_training"].push_back(run);
     }
     if (nerf_steps > 0 && !nerf_data.empty()) {
+      // The layouts in turn, `nerf_repeats` rounds (this machine's speed drifts by 10% between
+      // runs); each layout's median rays/s gives the efficiency.
       report["nerf_training"] = json::array();
-      double one = 0;
-      for (const auto& [ranks, per_rank] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {1, 2}}) {
-        json run = nerf_training(nerf_data, nerf_steps, ranks, per_rank, dir);
-        const double rate = run["rays_per_s"].get<double>();
-        if (ranks == 1 && per_rank == 1) one = rate;
-        if (ranks == 2) run["scaling_efficiency"] = rate / (2 * one);
-        report["nerf_training"].push_back(run);
-      }
+      const std::vector<std::pair<int, int>> layouts{{1, 1}, {2, 1}, {1, 2}};
+      std::vector<std::vector<double>> rates(layouts.size());
+      for (int round = 0; round < nerf_repeats; ++round)
+        for (std::size_t l = 0; l < layouts.size(); ++l) {
+          json run = nerf_training(nerf_data, nerf_resume, nerf_steps, layouts[l].first, layouts[l].second, dir);
+          run["round"] = round;
+          rates[l].push_back(run["rays_per_s"].get<double>());
+          report["nerf_training"].push_back(run);
+        }
+      json medians = json::array();
+      for (std::size_t l = 0; l < layouts.size(); ++l)
+        medians.push_back({{"ranks", layouts[l].first}, {"threads_per_rank", layouts[l].second},
+                           {"median_rays_per_s", median(rates[l])}, {"median_steps_per_s", median(rates[l]) / 2048}});
+      report["nerf_medians"] = medians;
+      report["nerf_scaling_efficiency"] = median(rates[1]) / (2 * median(rates[0]));
     }
     std::filesystem::remove_all(dir);
     report["load_average_at_end"] = load_average();

@@ -89,7 +89,9 @@ BatchShare batch_share(std::int64_t global, int rank, int world);
 enum class ReduceOp { sum, max, min };
 
 /// A process group: this rank's handle on the job. A class because it holds the connections.
-/// Not copyable; movable. Collectives are blocking and not thread-safe (one caller at a time).
+/// Not copyable; movable. Collectives return when done and are not thread-safe (one caller at a
+/// time); they wait by polling, yielding the core, for up to 50 ms, then block (a blocking wait
+/// lets a virtual machine's core idle and go cold: docs/distributed.md).
 class ProcessGroup {
  public:
   /// A world of one: every collective returns at once, averaging and broadcasting change nothing.
@@ -119,7 +121,7 @@ class ProcessGroup {
 
   /// Replaces the gradient of every parameter that requires one by the mean over the ranks
   /// (sum / world_size), in flat buckets of options().bucket_bytes (consecutive parameters of
-  /// one dtype). A parameter without a gradient on this rank takes part with zeros (and gets a
+  /// one dtype; a larger one alone, in place), all in flight at once. A parameter without a gradient on this rank takes part with zeros (and gets a
   /// zero gradient), so ranks whose graphs skipped a parameter stay in step. Float and double
   /// parameters. Throws DistributedError when the ranks' parameter lists differ (checked on the
   /// first call) or a rank fails. World of one: nothing moves, bytes = 0.
