@@ -15,7 +15,7 @@ vc3d_add_library(learning
   PUBLIC vc3d::common torch
   PRIVATE vc3d::geometry vc3d::rendering OpenMP::OpenMP_CXX ${OpenCV_LIBS} nlohmann_json::nlohmann_json
     nanoflann::nanoflann)
-# The shared nanoflann wrapper (vc3d/detail/kd_tree.h), private to the libraries.
+# The shared nanoflann wrapper and checkpoint reader (vc3d/detail/), private to the libraries.
 target_include_directories(vc3d_learning PRIVATE ${PROJECT_SOURCE_DIR}/common/private)
 vc3d_precompile_torch(vc3d_learning)
 # Data parallelism on libtorch's c10d (data_parallel.h): its Gloo backend needs Debian's

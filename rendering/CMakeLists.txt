@@ -37,4 +37,6 @@ vc3d_add_library(rendering
   PUBLIC vc3d::common torch
   PRIVATE ${OpenCV_LIBS} GIF::GIF OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 target_include_directories(vc3d_rendering PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The shared checkpoint reader (vc3d/detail/checkpoint_archive.h), private to the libraries.
+target_include_directories(vc3d_rendering PRIVATE ${PROJECT_SOURCE_DIR}/common/private)
 vc3d_precompile_torch(vc3d_rendering torch/nn/module.h)

@@ -23,7 +23,7 @@
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
-#include "vc3d/common/zip_archive_check.h"
+#include "vc3d/detail/checkpoint_archive.h"
 #include "vc3d/learning/chamfer_distance.h"
 #include "vc3d/learning/f_score.h"
 #include "vc3d/learning/hausdorff_distance.h"
@@ -128,20 +128,7 @@ void save_state(const std::filesystem::path& path, ImageToPoints& model, torch::
 }
 
 torch::serialize::InputArchive open_state(const std::filesystem::path& path) {
-  if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
-  // libtorch checks no CRC-32 and can crash on damaged TorchScript code records: check first.
-  check_zip_archive(path);
-  torch::serialize::InputArchive ar;
-  try {
-    ar.load_from(path.string());
-    c10::IValue format;
-    ar.read("vc3d_format", format);
-    if (!format.isString() || format.toStringRef() != kCheckpointFormat) throw std::runtime_error("format");
-  } catch (const std::exception& e) {
-    throw InputError(path.string() + ": not a resumable vc3d-points checkpoint (" +
-                     std::string(e.what()).substr(0, 120) + ")");
-  }
-  return ar;
+  return vc3d::detail::open_checkpoint_archive(path, "vc3d_format", kCheckpointFormat, "vc3d-points checkpoint");
 }
 
 // Reads the loop position and history (not the weights, optimiser or generator).

@@ -12,7 +12,7 @@
 #include "vc3d/common/check.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
-#include "vc3d/common/zip_archive_check.h"
+#include "vc3d/detail/checkpoint_archive.h"
 #include "vc3d/rendering/rays.h"
 
 namespace vc3d::rendering {
@@ -36,14 +36,9 @@ void save_fit(const std::filesystem::path& path, Field& field, torch::optim::Ada
 // Restores what save_fit wrote; returns the next epoch.
 std::int64_t load_fit(const std::filesystem::path& path, Field& field,
                       torch::optim::Adam& optimizer, at::Generator& generator) {
-  if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
-  check_zip_archive(path);  // libtorch's reader checks no CRC and trusts record bounds
+  torch::serialize::InputArchive ar = vc3d::detail::open_checkpoint_archive(path, "format", kFormat, "fit checkpoint");
   try {
-    torch::serialize::InputArchive ar, field_ar, optimizer_ar;
-    ar.load_from(path.string());
-    c10::IValue format;
-    ar.read("format", format);
-    if (!format.isString() || format.toStringRef() != kFormat) throw std::runtime_error("format");
+    torch::serialize::InputArchive field_ar, optimizer_ar;
     ar.read("field", field_ar);
     field.load(field_ar);
     ar.read("optimizer", optimizer_ar);

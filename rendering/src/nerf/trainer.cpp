@@ -13,7 +13,7 @@
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/check.h"
 #include "vc3d/common/input_error.h"
-#include "vc3d/common/zip_archive_check.h"
+#include "vc3d/detail/checkpoint_archive.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -29,21 +29,7 @@ at::Generator step_generator(std::uint64_t seed, std::int64_t step) {
 }
 
 torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path))
-    throw InputError(path.string() + ": checkpoint not found");
-  // libtorch checks no CRC-32 and can crash on damaged TorchScript code records: check first.
-  check_zip_archive(path);
-  torch::serialize::InputArchive ar;
-  try {
-    ar.load_from(path.string());
-    c10::IValue format;
-    ar.read("format", format);
-    if (!format.isString() || format.toStringRef() != kFormat) throw std::runtime_error("format");
-  } catch (const std::exception& e) {
-    throw InputError(path.string() + ": not a readable vc3d-nerf checkpoint (" +
-                     std::string(e.what()).substr(0, 120) + ")");
-  }
-  return ar;
+  return vc3d::detail::open_checkpoint_archive(path, "format", kFormat, "vc3d-nerf checkpoint");
 }
 
 // A weights file (format, field, grid, step, scene transform) plus what `extra` adds, written
