@@ -74,11 +74,12 @@ fuzz: $(FUZZ_BUILD)/CMakeCache.txt
 	  echo "fuzz_$$t: $$(grep -m1 -o 'number_of_executed_units: *[0-9]*' $(FUZZ_BUILD)/fuzz-$$t.log | grep -o '[0-9]*$$') executions in $(FUZZ_SECONDS) s, $$(ls $(FUZZ_BUILD)/artifacts | grep -c "^$$t-") findings (log: $(FUZZ_BUILD)/fuzz-$$t.log)"; \
 	done; exit $$status
 
-# The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc), in build-asan/.
-# The consumer project and the Python module are left out (they load an uninstrumented host).
+# The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc), in build-asan/,
+# benchmarks included (the demo test runs their quick forms). The consumer project and the Python
+# module are left out (they load an uninstrumented host).
 SAN_BUILD ?= build-asan
 test-sanitize: test-deps
-	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVC3D_BUILD_BENCH=OFF -DVC3D_PYTHON=OFF \
+	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVC3D_BUILD_BENCH=ON -DVC3D_PYTHON=OFF \
 	  -DCMAKE_C_FLAGS="$(SAN_FLAGS)" -DCMAKE_CXX_FLAGS="$(SAN_FLAGS)" \
 	  -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)"
 	cmake --build $(SAN_BUILD) -j $(JOBS)
