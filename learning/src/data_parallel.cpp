@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <functional>
 #include <cstdlib>
+#include <functional>
 #include <sstream>
 #include <thread>
 #include <utility>
@@ -19,6 +19,8 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #endif
+
+#include "vc3d/common/clock.h"
 
 namespace vc3d::learning {
 namespace {
@@ -346,7 +348,7 @@ AllReduceStats ProcessGroup::average_gradients(const std::vector<torch::Tensor>&
   // Buckets of consecutive gradients of one dtype, up to bucket_bytes each (a larger tensor
   // alone, all-reduced in place), all in flight at once.
   struct Bucket {
-    torch::Tensor flat;
+    std::vector<at::Tensor> flat;     // one flat tensor (c10d takes a list)
     std::size_t first = 0, last = 0;  // gradients [first, last) copied into `flat`
     bool in_place = false;
   };
@@ -362,36 +364,34 @@ AllReduceStats ProcessGroup::average_gradients(const std::vector<torch::Tensor>&
       ++j;
     }
     if (j == i + 1 && grads[i].is_contiguous()) {
-      buckets.push_back({grads[i].view({-1}), i, j, true});
+      buckets.push_back({{grads[i].view({-1})}, i, j, true});
     } else {
       std::vector<torch::Tensor> parts;
       for (std::size_t k = i; k < j; ++k) parts.push_back(grads[k].reshape({-1}));
-      buckets.push_back({torch::cat(parts), i, j, false});
+      buckets.push_back({{torch::cat(parts)}, i, j, false});
     }
     stats.bytes += static_cast<std::int64_t>(bytes);
     i = j;
   }
-  std::vector<std::vector<at::Tensor>> lists;
-  for (const Bucket& b : buckets) lists.push_back({b.flat});
   std::vector<std::function<c10::intrusive_ptr<c10d::Work>()>> starts;
   c10d::AllreduceOptions opts;
   opts.reduceOp = c10d::ReduceOp::SUM;
-  for (auto& list : lists) starts.push_back([&] { return impl_->group->allreduce(list, opts); });
+  for (Bucket& b : buckets) starts.push_back([&] { return impl_->group->allreduce(b.flat, opts); });
   impl_->run_all("gradient all-reduce", starts);
   for (const Bucket& b : buckets) {
-    b.flat.mul_(inv_world);
+    b.flat[0].mul_(inv_world);
     if (b.in_place) continue;
     std::int64_t offset = 0;
     for (std::size_t k = b.first; k < b.last; ++k) {
       const std::int64_t n = grads[k].numel();
-      grads[k].copy_(b.flat.narrow(0, offset, n).view_as(grads[k]));
+      grads[k].copy_(b.flat[0].narrow(0, offset, n).view_as(grads[k]));
       offset += n;
     }
   }
   stats.buckets = static_cast<int>(buckets.size());
 #endif
   stats.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      common::seconds_since(start);
   impl_->totals.bytes += stats.bytes;
   impl_->totals.buckets += stats.buckets;
   impl_->totals.seconds += stats.seconds;

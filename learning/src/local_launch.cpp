@@ -19,6 +19,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "vc3d/common/clock.h"
+
 extern char** environ;
 
 namespace vc3d::learning {
@@ -277,7 +279,7 @@ LocalLaunchResult launch_local_ranks(const std::vector<std::string>& args,
       }
     }
   }
-  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.seconds = common::seconds_since(start);
   return result;
 }
 

@@ -20,6 +20,7 @@
 
 
 #include "vc3d/common/check.h"
+#include "vc3d/common/clock.h"
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/common/interrupt.h"
@@ -32,10 +33,8 @@
 namespace vc3d::learning {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
+using common::Clock;
+using common::seconds_since;
 
 torch::Tensor loss_of(PointsLoss loss, const torch::Tensor& pred, const torch::Tensor& target) {
   return loss == PointsLoss::chamfer ? chamfer_distance(pred, target) : hausdorff_distance(pred, target);

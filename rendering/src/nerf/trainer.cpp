@@ -12,6 +12,7 @@
 
 #include "vc3d/common/atomic_file.h"
 #include "vc3d/common/check.h"
+#include "vc3d/common/clock.h"
 #include "vc3d/common/input_error.h"
 #include "vc3d/detail/checkpoint_archive.h"
 
@@ -185,8 +186,7 @@ StepStats NerfTrainer::step() {
     grid_->update([&](const torch::Tensor& p) { return field_->density(p); }, gen,
                   step_ < options_.occupancy_warmup_steps, share);
     field_->train();
-    grid_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - grid_start).count();
+    grid_seconds = common::seconds_since(grid_start);
   }
   // Every process draws the step's whole batch, as one process does, and trains on its slice;
   // it then skips the renderer's per-ray draws of the rays before the slice (one per ray for
@@ -215,8 +215,7 @@ StepStats NerfTrainer::step() {
   if (hooks_.after_backward) {
     const auto sync_start = std::chrono::steady_clock::now();
     hooks_.after_backward(field_->parameters());
-    sync_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - sync_start).count();
+    sync_seconds = common::seconds_since(sync_start);
   }
   optimizer_->step();
   StepStats stats;
@@ -230,7 +229,7 @@ StepStats NerfTrainer::step() {
   stats.grid_seconds = grid_seconds;
   stats.sync_seconds = sync_seconds;
   ++step_;
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stats.seconds = common::seconds_since(start);
   elapsed_ += stats.seconds;
   return stats;
 }
