@@ -40,12 +40,16 @@ test: test-deps build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
 # libFuzzer targets of the readers (tests/fuzz/) in their own clang-14 build folder: builds the
-# libraries instrumented (ASan + UBSan + coverage), then runs each target FUZZ_SECONDS on a copy
-# of its seed corpus tests/fuzz/corpus/<target>/ and prints its executions; crashes are saved as
-# $(FUZZ_BUILD)/artifacts/<target>-crash-*. Never part of `make test`.
+# libraries instrumented (ASan + UBSan + coverage), then runs each target for FUZZ_SECONDS or
+# FUZZ_RUNS executions, whichever comes first (-1: no limit), on its seed corpus
+# tests/fuzz/corpus/<target>/ plus the units found so far ($(FUZZ_BUILD)/tests/fuzz/corpus/<target>/)
+# and prints its executions; crashes are saved as $(FUZZ_BUILD)/artifacts/<target>-crash-*.
+# `make fuzz FUZZ_TARGETS="ply config" FUZZ_RUNS=1000000 FUZZ_SECONDS=100000` runs two targets
+# to 10^6 executions each. Never part of `make test`.
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
-FUZZ_TARGETS := ply points blender config checkpoint cube_meta
+FUZZ_RUNS ?= -1
+FUZZ_TARGETS ?= ply points blender config checkpoint cube_meta
 # EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen would switch to its own aligned allocator, whose
 # frees do not match the allocations of the uninstrumented PCL (heap-buffer-overflow in
 # GreedyProjectionTriangulation's destructor); glibc's malloc is 16-byte aligned, as Eigen assumes
@@ -54,6 +58,9 @@ SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recov
   -DEIGEN_MALLOC_ALREADY_ALIGNED=1
 SAN_ENV := ASAN_OPTIONS=detect_leaks=0:detect_container_overflow=0:abort_on_error=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$(CURDIR)/tests/sanitize/ubsan.supp
+# The fuzz targets also look for leaks (libFuzzer runs LeakSanitizer after an input that allocated
+# more than it freed); `make test-sanitize` runs without leak detection.
+FUZZ_ENV := $(subst detect_leaks=0,detect_leaks=1,$(SAN_ENV))
 
 $(FUZZ_BUILD)/CMakeCache.txt:
 	@$(MAKE) --no-print-directory test-deps
@@ -67,11 +74,11 @@ fuzz: $(FUZZ_BUILD)/CMakeCache.txt
 	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
 	@mkdir -p $(FUZZ_BUILD)/artifacts; status=0; \
 	for t in $(FUZZ_TARGETS); do \
-	  mkdir -p $(FUZZ_BUILD)/tests/fuzz/corpus/$$t; \
-	  $(SAN_ENV) $(FUZZ_BUILD)/bin/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=10 \
+	  mkdir -p $(FUZZ_BUILD)/tests/fuzz/corpus/$$t; start=$$(date +%s); \
+	  $(FUZZ_ENV) $(FUZZ_BUILD)/bin/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -runs=$(FUZZ_RUNS) -timeout=10 \
 	    -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/artifacts/$$t- \
 	    $(FUZZ_BUILD)/tests/fuzz/corpus/$$t tests/fuzz/corpus/$$t > $(FUZZ_BUILD)/fuzz-$$t.log 2>&1 || status=1; \
-	  echo "fuzz_$$t: $$(grep -m1 -o 'number_of_executed_units: *[0-9]*' $(FUZZ_BUILD)/fuzz-$$t.log | grep -o '[0-9]*$$') executions in $(FUZZ_SECONDS) s, $$(ls $(FUZZ_BUILD)/artifacts | grep -c "^$$t-") findings (log: $(FUZZ_BUILD)/fuzz-$$t.log)"; \
+	  echo "fuzz_$$t: $$(grep -m1 -o 'number_of_executed_units: *[0-9]*' $(FUZZ_BUILD)/fuzz-$$t.log | grep -o '[0-9]*$$') executions in $$(( $$(date +%s) - start )) s, $$(ls $(FUZZ_BUILD)/artifacts | grep -c "^$$t-") findings (log: $(FUZZ_BUILD)/fuzz-$$t.log)"; \
 	done; exit $$status
 
 # The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc), in build-asan/,

@@ -42,6 +42,39 @@ std::uint64_t parse_count(const fs::path& path, const std::string& word, const s
   return std::stoull(word);
 }
 
+// PCL's header parser does not stop at the DATA line: it goes on reading lines, skipping empty
+// lines and comments, and parses every line whose first word begins with a header keyword, until
+// the first line that is none of these. A body whose first such line begins with, say, COLUMNS
+// would replace the fields after the point count was fixed (PCL then reads out of bounds). This
+// scans the body from `in`'s position as that parser would and refuses such a file; it reads at
+// most a word of each line, and leaves `in` where it was.
+void check_body_is_not_header(std::istream& in, const fs::path& path) {
+  static const char* const kKeywords[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE",   "TYPE", "COUNT",
+                                          "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  const auto start = in.tellg();
+  const auto is_space = [](int c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; };
+  for (int c = in.get(); c != std::char_traits<char>::eof(); c = in.get()) {
+    if (c == '\n') continue;  // an empty line
+    while (c != std::char_traits<char>::eof() && is_space(c)) c = in.get();
+    std::string word;
+    while (c != std::char_traits<char>::eof() && c != '\n' && !is_space(c) && word.size() < 9) {
+      word += static_cast<char>(c);
+      c = in.get();
+    }
+    if (word.empty()) break;  // a line of blanks: PCL's parser stops
+    if (word[0] != '#') {
+      for (const char* key : kKeywords)
+        if (word.rfind(key, 0) == 0)
+          fail(path, std::string("the data after the DATA line begin with a line starting '") + key +
+                         "', which PCL's reader takes for a header line; expected the point data");
+      break;  // the data: PCL's parser stops here
+    }
+    while (c != std::char_traits<char>::eof() && c != '\n') c = in.get();  // the rest of a comment
+  }
+  in.clear();
+  in.seekg(start);
+}
+
 // Parses the header and checks that the body can hold what it declares.
 PcdHeader inspect_header(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -78,6 +111,7 @@ PcdHeader inspect_header(const fs::path& path) {
     } else if (key == "DATA" && values.size() == 1) {
       h.data = values[0];
       h.header_bytes = static_cast<std::uint64_t>(in.tellg());
+      check_body_is_not_header(in, path);
       break;
     } else {
       fail(path, "unknown header line '" + line +

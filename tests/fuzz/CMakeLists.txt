@@ -4,8 +4,8 @@
 # libraries are not. Each target also gets a 30-second CTest smoke run on its seed corpus.
 find_package(yaml-cpp REQUIRED)
 set(VC3D_FUZZ_SECONDS 30 CACHE STRING "Seconds of each fuzz target's CTest smoke run")
-set(VC3D_FUZZ_ENV "ASAN_OPTIONS=detect_leaks=0:detect_container_overflow=0:abort_on_error=1"
-                  "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+set(VC3D_FUZZ_ENV "ASAN_OPTIONS=detect_leaks=1:detect_container_overflow=0:abort_on_error=1"
+                  "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=${PROJECT_SOURCE_DIR}/tests/sanitize/ubsan.supp")
 
 # vc3d_add_fuzzer(<name> LIBS ...): executable fuzz_<name> from fuzz_<name>.cpp, corpus
 # corpus/<name>/ (read only; new units go to the build tree), CTest entry fuzz.<name>.

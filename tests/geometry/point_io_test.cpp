@@ -215,6 +215,43 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_huge_leading_point_count) {
   }
 }
 
+// PCL's header parser goes on past DATA through empty lines, comments and keyword lines: a binary
+// body whose first line began with COLUMNS replaced the fields and PCL read out of bounds.
+BOOST_AUTO_TEST_CASE(fuzz_regression_header_keyword_after_data) {
+  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_header_keyword_after_data.pcd";
+  const std::string m = message_of([&] { read_points(file); });
+  BOOST_TEST(contains(m, "begin with a line starting 'COLUMNS'"), m);
+
+  // Data bytes that look like an empty line, a comment or a keyword: PCL parses the first two
+  // and reads the points; a keyword after them is refused.
+  const auto dir = test::temp_dir("pcd_after_data");
+  PointCloud c = bunny();
+  c.points.conservativeResize(3, 3);
+  c.normals.conservativeResize(3, 3);
+  const float newline_first = [] {  // a float whose first (little-endian) byte is '\n'
+    const std::uint32_t bits = 0x3f80000a;
+    float f;
+    std::memcpy(&f, &bits, 4);
+    return f;
+  }();
+  c.points(0, 0) = newline_first;
+  const std::string good = pcl_point_normal_pcd(c, true);
+  const std::size_t body = good.find("DATA binary\n") + 12;
+  write_file(dir / "newline.pcd", good);
+  const PointCloud back = read_points(dir / "newline.pcd");
+  BOOST_TEST(back.points.rows() == 3);
+  BOOST_TEST(all_close(back.points, c.points, kFloatTol));
+  std::string comment = good;
+  comment[body + 1] = '#';  // "\n#...": an empty line, then a comment to the next '\n' byte
+  write_file(dir / "comment.pcd", comment);
+  BOOST_TEST(read_points(dir / "comment.pcd").points.rows() == 3);
+  std::string keyword = good;
+  keyword.replace(body + 1, 7, "\nPOINTS");
+  write_file(dir / "keyword.pcd", keyword);
+  BOOST_TEST(contains(message_of([&] { read_points(dir / "keyword.pcd"); }), "starting 'POINTS'"));
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(meshes_round_trip_in_ply_off_and_obj_with_normals) {
   const auto dir = test::temp_dir("mesh_io");
   TriangleMesh mesh = octahedron();
