@@ -307,21 +307,22 @@ void check_local_header(const ArchiveFile& file, const Directory& d, Entry& e) {
               std::to_string(d.offset) + ")");
 }
 
-// The CRC-32 of the entry's uncompressed data, inflating a deflated entry; checks that a deflate
-// stream ends exactly at the compressed size and yields exactly the uncompressed size.
-std::uint32_t data_crc(const ArchiveFile& file, const Entry& e, std::vector<unsigned char>& in,
-                       std::vector<unsigned char>& out) {
-  uLong crc = crc32(0L, Z_NULL, 0);
+// Hands the entry's uncompressed data to sink(bytes, n) in pieces, inflating a deflated entry;
+// checks that a deflate stream ends exactly at the compressed size and yields exactly the
+// uncompressed size.
+template <typename Sink>
+void read_data(const ArchiveFile& file, const Entry& e, std::vector<unsigned char>& in, std::vector<unsigned char>& out,
+               Sink&& sink) {
   std::uint64_t offset = e.data_offset, left = e.compressed;
   if (e.method == kStored) {
     while (left > 0) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, in.size()));
       file.read(offset, in.data(), n);
-      crc = crc32(crc, in.data(), static_cast<uInt>(n));
+      sink(in.data(), n);
       offset += n;
       left -= n;
     }
-    return static_cast<std::uint32_t>(crc);
+    return;
   }
   const std::string record = "record '" + printable(e.name) + "'";
   z_stream z{};
@@ -353,7 +354,7 @@ std::uint32_t data_crc(const ArchiveFile& file, const Entry& e, std::vector<unsi
     if (got > e.uncompressed - produced)
       file.fail(record + " inflates to more than its recorded " + std::to_string(e.uncompressed) +
                 " bytes (the file is damaged)");
-    crc = crc32(crc, out.data(), static_cast<uInt>(got));
+    sink(out.data(), got);
     produced += got;
   }
   if (z.avail_in != 0 || left != 0)
@@ -362,13 +363,20 @@ std::uint32_t data_crc(const ArchiveFile& file, const Entry& e, std::vector<unsi
   if (produced != e.uncompressed)
     file.fail(record + " inflates to " + std::to_string(produced) + " bytes, not its recorded " +
               std::to_string(e.uncompressed) + " (the file is damaged)");
-  return static_cast<std::uint32_t>(crc);
 }
 
-}  // namespace
+// ASCII case-insensitive equality: how libtorch's zip reader (miniz, without its case-sensitive
+// flag) finds a record by name.
+bool same_name(const std::string& a, const std::string& b) {
+  const auto lower = [](char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; };
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (lower(a[i]) != lower(b[i])) return false;
+  return true;
+}
 
-void check_zip_archive(const std::filesystem::path& path) {
-  const ArchiveFile file(path);
+// The archive's entries, each checked as check_zip_archive documents.
+std::vector<Entry> checked_entries(const ArchiveFile& file) {
   const Directory d = find_directory(file);
   // Every header first (cheap), then the data.
   std::vector<Entry> entries;
@@ -393,8 +401,66 @@ void check_zip_archive(const std::filesystem::path& path) {
   }
   std::vector<unsigned char> in(kChunk), out;
   for (const auto& e : entries) {
-    if (data_crc(file, e, in, out) != e.crc)
+    uLong crc = crc32(0L, Z_NULL, 0);
+    read_data(file, e, in, out,
+              [&](const unsigned char* p, std::size_t n) { crc = crc32(crc, p, static_cast<uInt>(n)); });
+    if (static_cast<std::uint32_t>(crc) != e.crc)
       file.fail("record '" + printable(e.name) + "' fails its CRC-32 check (the file is damaged)");
+  }
+  return entries;
+}
+
+}  // namespace
+
+void check_zip_archive(const std::filesystem::path& path) {
+  const ArchiveFile file(path);
+  checked_entries(file);
+}
+
+void check_torch_archive(const std::filesystem::path& path, std::uint64_t min_version, std::uint64_t max_version) {
+  const ArchiveFile file(path);
+  const std::vector<Entry> entries = checked_entries(file);
+  const std::string expected = "; expected a PyTorch archive (its records in one folder, with a version record)";
+  if (entries.empty()) file.fail("a zip archive with no records" + expected);
+  const std::size_t slash = entries.front().name.find('/');
+  if (slash == std::string::npos)
+    file.fail("its first record '" + printable(entries.front().name) + "' is not in a folder" + expected);
+  const std::string folder = entries.front().name.substr(0, slash + 1);
+  // The reader takes <folder>.data/version when there is one, else <folder>version.
+  std::vector<const Entry*> versions;
+  for (const char* name : {".data/version", "version"}) {
+    for (const auto& e : entries)
+      if (same_name(e.name, folder + name)) versions.push_back(&e);
+    if (!versions.empty()) break;
+  }
+  if (versions.empty())
+    file.fail("no version record ('" + printable(folder) + ".data/version' or '" + printable(folder) + "version')" +
+              expected);
+  std::vector<unsigned char> in(kChunk), out;
+  for (const Entry* e : versions) {
+    const std::string record = "record '" + printable(e->name) + "'";
+    if (e->uncompressed > 64)
+      file.fail(record + " holds " + std::to_string(e->uncompressed) + " bytes; expected the archive's format version");
+    std::string text;
+    read_data(file, *e, in, out,
+              [&](const unsigned char* p, std::size_t n) { text.append(reinterpret_cast<const char*>(p), n); });
+    // Leading white space, then the decimal digits (what follows them is ignored, as the reader does).
+    std::size_t i = text.find_first_not_of(" \t\n\v\f\r");
+    std::uint64_t version = 0;
+    bool digits = false, too_big = false;
+    for (; i < text.size() && text[i] >= '0' && text[i] <= '9'; ++i) {
+      const auto digit = static_cast<std::uint64_t>(text[i] - '0');
+      too_big = too_big || version > (UINT64_MAX - digit) / 10;
+      version = version * 10 + digit;
+      digits = true;
+    }
+    const std::string range = std::to_string(min_version) + " to " + std::to_string(max_version);
+    if (!digits)
+      file.fail(record + " holds '" + printable(text) + "'; expected the archive's format version, a number from " +
+                range);
+    if (too_big || version < min_version || version > max_version)
+      file.fail(record + ": format version " + (too_big ? printable(text.substr(0, 40)) : std::to_string(version)) +
+                "; this libtorch reads versions " + range);
   }
 }
 

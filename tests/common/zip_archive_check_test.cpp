@@ -1,4 +1,4 @@
-// check_zip_archive on archives written byte by byte here (the layout of APPNOTE.TXT 4.3, as
+// check_zip_archive and check_torch_archive on archives written byte by byte here (the layout of APPNOTE.TXT 4.3, as
 // PyTorch's writer lays it out: local headers and data, central directory, ZIP64 end record and
 // locator, end record), each damage named in the error, and on the shipped checkpoints.
 #include "vc3d/common/zip_archive_check.h"
@@ -181,11 +181,15 @@ std::vector<Record> sample_records() {
           {"archive/version", "3\n"}};
 }
 
-// check_zip_archive(path) throws InputError whose message starts with "<path>: " and contains `words`.
-boost::test_tools::assertion_result refused(const fs::path& path, const std::string& words) {
+void check_zip(const fs::path& path) { vc3d::check_zip_archive(path); }
+void check_torch(const fs::path& path) { vc3d::check_torch_archive(path, 1, 10); }  // libtorch 1.13's range
+
+// check(path) throws InputError whose message starts with "<path>: " and contains `words`.
+boost::test_tools::assertion_result refused(const fs::path& path, const std::string& words,
+                                            void (*check)(const fs::path&) = check_zip) {
   boost::test_tools::assertion_result r(false);
   try {
-    vc3d::check_zip_archive(path);
+    check(path);
     r.message() << "no exception";
   } catch (const vc3d::InputError& e) {
     const std::string m = e.what();
@@ -228,8 +232,39 @@ BOOST_AUTO_TEST_CASE(shipped_checkpoints_pass) {
   for (const fs::path& p : {fs::path(VC3D_DATA_DIR) / "nerf" / "lego_fast.pt",
                            fs::path(VC3D_DATA_DIR) / "nerf" / "lego_mlp.pt",
                            fs::path(VC3D_SOURCE_DIR) / "tests" / "fuzz" / "corpus" / "checkpoint" / "small_grid_field.pt"}) {
-    BOOST_TEST_CONTEXT(p) { BOOST_CHECK_NO_THROW(vc3d::check_zip_archive(p)); }
+    BOOST_TEST_CONTEXT(p) {
+      BOOST_CHECK_NO_THROW(vc3d::check_zip_archive(p));
+      BOOST_CHECK_NO_THROW(check_torch(p));
+    }
   }
+}
+
+// The layout libtorch's reader refuses only after allocating its zip state (then leaked).
+BOOST_AUTO_TEST_CASE(torch_layout_is_checked_as_libtorch_reads_it) {
+  TempDir dir{"vc3d_zip_check"};
+  const auto zip = [&](const std::string& name, const std::vector<Record>& records) {
+    return dir.write(name, write_zip(records));
+  };
+  // The version at either place, found without case, after white space, deflated or stored.
+  BOOST_CHECK_NO_THROW(check_torch(zip("ok.pt", sample_records())));
+  BOOST_CHECK_NO_THROW(check_torch(zip("data.pt", {{"archive/data.pkl", "x"}, {"archive/.data/version", " 10\n", 8}})));
+  BOOST_CHECK_NO_THROW(check_torch(zip("case.pt", {{"Archive/data.pkl", "x"}, {"archive/VERSION", "1"}})));
+  // .data/version is the one read when both are there.
+  BOOST_TEST(refused(zip("both.pt", {{"archive/data.pkl", "x"}, {"archive/version", "3"}, {"archive/.data/version", "11"}}),
+                     "record 'archive/.data/version': format version 11; this libtorch reads versions 1 to 10",
+                     check_torch));
+  BOOST_TEST(refused(zip("none.pt", {}), "a zip archive with no records; expected a PyTorch archive", check_torch));
+  BOOST_TEST(refused(zip("flat.pt", {{"version", "3"}}), "its first record 'version' is not in a folder", check_torch));
+  BOOST_TEST(refused(zip("lost.pt", {{"archive/data.pkl", "x"}, {"other/version", "3"}}),
+                     "no version record ('archive/.data/version' or 'archive/version')", check_torch));
+  BOOST_TEST(refused(zip("text.pt", {{"archive/version", "three"}}),
+                     "record 'archive/version' holds 'three'; expected the archive's format version, a number from 1 to 10",
+                     check_torch));
+  BOOST_TEST(refused(zip("zero.pt", {{"archive/version", "0\n"}}), "format version 0; this libtorch reads", check_torch));
+  BOOST_TEST(refused(zip("huge.pt", {{"archive/version", "99999999999999999999"}}),
+                     "format version 99999999999999999999; this libtorch reads", check_torch));
+  BOOST_TEST(refused(zip("long.pt", {{"archive/version", std::string(65, '1')}}), "holds 65 bytes", check_torch));
+  BOOST_TEST(refused(dir.write("empty.pt", ""), "empty file", check_torch));  // check_zip_archive's checks first
 }
 
 BOOST_AUTO_TEST_CASE(a_flipped_data_byte_fails_the_crc) {

@@ -266,6 +266,20 @@ BOOST_AUTO_TEST_CASE(corrupt_or_mismatched_checkpoints_are_clear_errors) {
 // libtorch 1.13 segfault in ScriptTypeParser::parseClassConstant. vc3d's archive check refuses
 // it before libtorch parses anything: for the renamed record, and, with that name repaired, for
 // the code record's CRC-32.
+// A zip archive with no records: libtorch 1.13's reader threw from its constructor and leaked
+// the zip state it had allocated (LeakSanitizer, fuzz_checkpoint).
+BOOST_AUTO_TEST_CASE(fuzz_regression_archive_libtorch_refuses_after_opening_is_an_input_error) {
+  const fs::path found = fs::path(VC3D_SOURCE_DIR) / "tests" / "fuzz" / "regressions" / "checkpoint_no_records_leak.pt";
+  auto field = rn::make_field(small_recipe("nerf_lego_fast.yaml").field);
+  try {
+    rn::load_field_checkpoint(found, *field, nullptr);
+    BOOST_FAIL("expected vc3d::InputError");
+  } catch (const vc3d::InputError& e) {
+    BOOST_TEST(std::string(e.what()) == found.string() + ": a zip archive with no records; expected a PyTorch archive "
+                                                         "(its records in one folder, with a version record)");
+  }
+}
+
 BOOST_AUTO_TEST_CASE(fuzz_regression_damaged_torchscript_is_an_input_error) {
   TempDir dir("vc3d_nerf_fuzz_regression");
   const fs::path found = fs::path(VC3D_SOURCE_DIR) / "tests" / "fuzz" / "regressions" / "checkpoint_torchscript_segv.pt";

@@ -3,6 +3,7 @@
 // reads it: libtorch 1.13's reader verifies no CRC-32 and parses damaged TorchScript code records,
 // which can crash the process (tests/fuzz/regressions/README.md).
 
+#include <cstdint>
 #include <filesystem>
 
 namespace vc3d {
@@ -26,5 +27,17 @@ namespace vc3d {
 ///   fails its CRC-32 check (the file is damaged)", when the file is missing, unreadable, empty,
 ///   not a zip archive, truncated or damaged.
 void check_zip_archive(const std::filesystem::path& path);
+
+/// check_zip_archive, then what libtorch's archive reader demands once it has opened the zip: at
+/// least one record; the first record in a folder ("archive/..."); a record "<folder>/.data/version"
+/// or else "<folder>/version" (names compared without case, as the reader finds them) holding, after
+/// leading white space, a decimal format version in [min_version, max_version]. libtorch 1.13
+/// throws from its reader's constructor for each of these after it has allocated the zip state,
+/// which is then never freed (found by the checkpoint fuzz target, tests/fuzz/regressions).
+/// @param min_version, max_version  the versions the reader accepts (libtorch's
+///   caffe2::serialize::kMinSupportedFileFormatVersion and kMaxSupportedFileFormatVersion)
+/// @throws vc3d::InputError naming `path` and the problem, e.g. "<path>: a zip archive with no
+///   records; expected a PyTorch archive (...)", or any of check_zip_archive's.
+void check_torch_archive(const std::filesystem::path& path, std::uint64_t min_version, std::uint64_t max_version);
 
 }  // namespace vc3d

@@ -8,6 +8,7 @@
 #include <string>
 
 #include <c10/util/Exception.h>
+#include <caffe2/serialize/versions.h>
 #include <torch/serialize/input-archive.h>
 
 #include "vc3d/common/input_error.h"
@@ -15,8 +16,9 @@
 
 namespace vc3d::detail {
 
-/// The archive at `path`, once it is known to be a regular file, a sound zip archive (libtorch
-/// checks no CRC-32 and can crash on damaged TorchScript records) and to hold the string
+/// The archive at `path`, once it is known to be a regular file, a sound zip archive laid out as
+/// libtorch's reader demands (check_torch_archive: libtorch checks no CRC-32, can crash on damaged
+/// TorchScript records and leaks when it refuses the layout) and to hold the string
 /// `format` under `format_key`. Throws InputError "<path>: checkpoint not found", or
 /// "<path>: not a readable <what> (<cause>)".
 inline torch::serialize::InputArchive open_checkpoint_archive(const std::filesystem::path& path,
@@ -24,7 +26,8 @@ inline torch::serialize::InputArchive open_checkpoint_archive(const std::filesys
                                                               const std::string& format,
                                                               const std::string& what) {
   if (!std::filesystem::is_regular_file(path)) throw InputError(path.string() + ": checkpoint not found");
-  check_zip_archive(path);
+  check_torch_archive(path, caffe2::serialize::kMinSupportedFileFormatVersion,
+                      caffe2::serialize::kMaxSupportedFileFormatVersion);
   torch::serialize::InputArchive ar;
   try {
     ar.load_from(path.string());
