@@ -81,6 +81,8 @@ PcdHeader inspect_header(const fs::path& path) {
   if (!in) throw std::runtime_error("cannot open PCD file " + path.string());
   PcdHeader h;
   std::vector<std::uint64_t> sizes, counts;
+  std::vector<std::string> types, seen;
+  bool have_types = false;
   std::uint64_t width = 0, height = 0;
   bool have_points = false;
   std::string line;
@@ -93,8 +95,22 @@ PcdHeader inspect_header(const fs::path& path) {
     if (key.empty() || key[0] == '#') continue;
     std::vector<std::string> values;
     while (words >> word) values.push_back(word);
-    if (key == "VERSION" || key == "VIEWPOINT" || key == "TYPE") {
-      continue;  // PCL checks the types; the viewpoint is not used
+    // PCL applies every line in turn (a second FIELDS line resets the types and offsets): one each.
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      fail(path, "header line " + key.substr(0, 20) + " appears twice; expected each header line once");
+    seen.push_back(key);
+    const auto before = [&](const char* earlier) {
+      if (std::find(seen.begin(), seen.end(), earlier) == seen.end())
+        fail(path, key + " line before a " + earlier + " line; PCL reads FIELDS, SIZE, TYPE and COUNT in that order");
+    };
+    if (key == "SIZE") before("FIELDS");
+    if (key == "TYPE") before("SIZE");
+    if (key == "COUNT") before("TYPE");
+    if (key == "VERSION" || key == "VIEWPOINT") {
+      continue;  // the viewpoint is not used
+    } else if (key == "TYPE") {
+      types = values;
+      have_types = true;
     } else if (key == "FIELDS" || key == "COLUMNS") {
       h.fields = values;
     } else if (key == "SIZE") {
@@ -126,9 +142,22 @@ PcdHeader inspect_header(const fs::path& path) {
                    " SIZE values; expected one size per field");
   if (counts.empty()) counts.assign(h.fields.size(), 1);
   if (counts.size() != h.fields.size()) fail(path, "COUNT has " + std::to_string(counts.size()) + " values; expected one per field");
+  if (have_types && types.size() != h.fields.size())
+    fail(path, "TYPE has " + std::to_string(types.size()) + " values; expected one per field");
   for (std::size_t f = 0; f < sizes.size(); ++f) {
     if (sizes[f] != 1 && sizes[f] != 2 && sizes[f] != 4 && sizes[f] != 8)
       fail(path, "SIZE of field '" + h.fields[f] + "' is " + std::to_string(sizes[f]) + "; expected 1, 2, 4 or 8");
+    // PCL decodes a field by its TYPE, and as float32 when there is no TYPE line, whatever its SIZE.
+    if (!have_types && sizes[f] != 4)
+      fail(path, "no TYPE line, so PCL reads field '" + h.fields[f] + "' as a 4-byte float, but its SIZE is " +
+                     std::to_string(sizes[f]) + "; expected a TYPE line or SIZE 4");
+    if (have_types) {
+      const std::string& t = types[f];
+      if (t != "F" && t != "I" && t != "U")
+        fail(path, "TYPE of field '" + h.fields[f] + "' is '" + t.substr(0, 20) + "'; expected F, I or U");
+      if (t == "F" && sizes[f] != 4 && sizes[f] != 8)
+        fail(path, "field '" + h.fields[f] + "' has TYPE F and SIZE " + std::to_string(sizes[f]) + "; expected 4 or 8");
+    }
     if (counts[f] < 1 || counts[f] > 4096)
       fail(path, "COUNT of field '" + h.fields[f] + "' is " + std::to_string(counts[f]) + "; expected 1 to 4096");
     h.row_bytes += sizes[f] * counts[f];

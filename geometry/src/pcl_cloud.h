@@ -2,6 +2,7 @@
 // Private to vc3d::geometry: a pcl::PCLPointCloud2 (what PCL's PLY and PCD readers fill) turned
 // into a PointCloud, shared by ply_io.cpp and pcd_io.cpp. PCL's typed loaders silently zero
 // double-typed fields (docs/toolchain.md), so fields are decoded here by their declared type.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -17,6 +18,21 @@
 
 namespace vc3d::geometry::detail {
 
+// Bytes of one element of a PCL field type; 0 for an unknown type.
+inline std::size_t element_bytes(std::uint8_t datatype) {
+  switch (datatype) {
+    case pcl::PCLPointField::INT8:
+    case pcl::PCLPointField::UINT8: return 1;
+    case pcl::PCLPointField::INT16:
+    case pcl::PCLPointField::UINT16: return 2;
+    case pcl::PCLPointField::INT32:
+    case pcl::PCLPointField::UINT32:
+    case pcl::PCLPointField::FLOAT32: return 4;
+    case pcl::PCLPointField::FLOAT64: return 8;
+    default: return 0;
+  }
+}
+
 // Reads field `name` of point i (first element of the field) as double.
 class FieldReader {
  public:
@@ -30,6 +46,7 @@ class FieldReader {
     }
   }
   bool found() const { return found_; }
+  std::size_t bytes() const { return element_bytes(type_); }
   double operator()(std::size_t i) const {
     const std::uint8_t* p = cloud_.data.data() + i * cloud_.point_step + offset_;
     switch (type_) {
@@ -82,6 +99,24 @@ class QuietPcl {
   pcl::console::VERBOSITY_LEVEL saved_;
 };
 
+// Checks that the data hold width x height points and that every field, as its type decodes it,
+// lies inside a point: PCL takes a field's offsets from the declared sizes and its decoding from
+// the declared type, and checks neither against the other.
+inline void check_layout(const pcl::PCLPointCloud2& cloud, const std::string& label) {
+  const long double n = static_cast<long double>(cloud.width) * cloud.height;
+  if (n * cloud.point_step > static_cast<long double>(cloud.data.size()))
+    throw std::invalid_argument(label + ": " + std::to_string(cloud.data.size()) + " bytes of data for " +
+                                std::to_string(cloud.width) + " x " + std::to_string(cloud.height) + " points of " +
+                                std::to_string(cloud.point_step) + " bytes");
+  for (const auto& f : cloud.fields) {
+    const std::uint64_t bytes = std::uint64_t{element_bytes(f.datatype)} * std::max<std::uint32_t>(f.count, 1);
+    if (bytes == 0 || std::uint64_t{f.offset} + bytes > cloud.point_step)
+      throw std::invalid_argument(label + ": field '" + f.name + "' (" + std::to_string(bytes) + " bytes at offset " +
+                                  std::to_string(f.offset) + ") does not fit in a point of " +
+                                  std::to_string(cloud.point_step) + " bytes; expected each field's type to match its size");
+  }
+}
+
 inline bool has_field(const pcl::PCLPointCloud2& cloud, const std::string& name) {
   return FieldReader(cloud, name).found();
 }
@@ -120,6 +155,7 @@ inline void check_finite(const Points& values, const char* what, const std::stri
 // invalid point of an organised scan) are left out; any other non-finite value throws.
 inline PointCloud cloud_from_pcl(const pcl::PCLPointCloud2& cloud, const std::string& label,
                                  const PlyReadOptions& options, bool skip_invalid) {
+  check_layout(cloud, label);
   if (!has_field(cloud, "x") || !has_field(cloud, "y") || !has_field(cloud, "z"))
     throw std::runtime_error(label + " has no x, y and z fields");
   const bool normal_x = has_field(cloud, "normal_x");
@@ -158,6 +194,9 @@ inline PointCloud cloud_from_pcl(const pcl::PCLPointCloud2& cloud, const std::st
   for (const char* packed : {"rgb", "rgba"}) {
     const FieldReader rgb(cloud, packed);
     if (!rgb.found() || out.has_colours()) continue;
+    if (rgb.bytes() != 4)
+      throw std::invalid_argument(label + ": packed colour field '" + packed + "' has " + std::to_string(rgb.bytes()) +
+                                  " bytes; expected 4 (0x00RRGGBB)");
     out.colours.resize(out.points.rows(), 3);
     for (Eigen::Index r = 0; r < out.points.rows(); ++r) {
       const std::uint32_t v = rgb.raw32(kept.empty() ? std::size_t(r) : kept[std::size_t(r)]);

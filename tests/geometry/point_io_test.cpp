@@ -3,8 +3,10 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include <boost/test/unit_test.hpp>
 
@@ -249,6 +251,44 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_header_keyword_after_data) {
   keyword.replace(body + 1, 7, "\nPOINTS");
   write_file(dir / "keyword.pcd", keyword);
   BOOST_TEST(contains(message_of([&] { read_points(dir / "keyword.pcd"); }), "starting 'POINTS'"));
+  fs::remove_all(dir);
+}
+
+// PCL takes a field's offset from SIZE and its decoding from TYPE (float32 with no TYPE line) and
+// checks neither against the other: SIZE 1 for a field read as a float read past the last point.
+BOOST_AUTO_TEST_CASE(fuzz_regression_sizes_that_disagree_with_types) {
+  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_size_without_type.pcd";
+  const std::string m = message_of([&] { read_points(file); });
+  BOOST_TEST(contains(m, "no TYPE line, so PCL reads field 'x' as a 4-byte float, but its SIZE is 8"), m);
+
+  const auto dir = test::temp_dir("pcd_types");
+  PointCloud c = bunny();
+  c.points.conservativeResize(3, 3);
+  c.normals.conservativeResize(3, 3);
+  const std::string good = pcl_point_normal_pcd(c, true);
+  const auto edit = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  // No TYPE (and so no COUNT) line and every SIZE 4: PCL's float32 default, read as such.
+  write_file(dir / "untyped.pcd", edit("TYPE F F F F F F F\nCOUNT 1 1 1 1 1 1 1\n", ""));
+  BOOST_TEST(all_close(read_points(dir / "untyped.pcd").points, c.points, kFloatTol));
+  const std::pair<std::string, std::string> bad[] = {
+      {"TYPE F F F F F F F", "TYPE F F F F F F"},                 // a value short
+      {"TYPE F F F F F F F", "TYPE F F F F F F X"},               // not F, I or U
+      {"SIZE 4 4 4 4 4 4 4\nTYPE F F F F F F F", "SIZE 4 4 4 4 4 4 2\nTYPE F F F F F F F"},  // a 2-byte float
+      {"WIDTH 3", "FIELDS x y z\nWIDTH 3"},                     // a second FIELDS line
+      {"TYPE F F F F F F F\n", ""},                               // COUNT without TYPE
+  };
+  const char* const expected[] = {"TYPE has 6 values; expected one per field", "TYPE of field 'curvature' is 'X'",
+                                  "field 'curvature' has TYPE F and SIZE 2", "header line FIELDS appears twice",
+                                  "COUNT line before a TYPE line"};
+  for (std::size_t k = 0; k < std::size(bad); ++k) {
+    write_file(dir / "bad.pcd", edit(bad[k].first, bad[k].second));
+    const std::string why = message_of([&] { read_points(dir / "bad.pcd"); });
+    BOOST_TEST(contains(why, expected[k]), why);
+  }
   fs::remove_all(dir);
 }
 
