@@ -33,6 +33,7 @@ constexpr std::uint64_t kZip64EndSize = 56, kZip64LocatorSize = 20;
 constexpr std::uint64_t kMaxComment = 0xFFFF;
 constexpr std::uint16_t kZip64ExtraId = 0x0001;
 constexpr std::uint16_t kEncryptedFlags = 0x0001 | 0x0040;  // bit 0: encrypted, bit 6: strong
+constexpr std::uint16_t kPatchedFlag = 0x0020;               // bit 5: compressed patched data
 constexpr std::uint16_t kStored = 0, kDeflated = 8;
 constexpr std::uint16_t kSaturated16 = 0xFFFF;
 constexpr std::uint32_t kSaturated32 = 0xFFFFFFFF;
@@ -266,6 +267,7 @@ Entry read_entry(const ArchiveFile& file, const Directory& d, std::uint64_t inde
   }
   if (disk != 0) file.fail(record + " starts on disk " + std::to_string(disk) + ": multi-disk archives are not supported");
   if (e.flags & kEncryptedFlags) file.fail(record + " is encrypted, not supported");
+  if (e.flags & kPatchedFlag) file.fail(record + " holds patched data (flag bit 5), not supported");
   if (e.method == kStored) {
     if (e.compressed != e.uncompressed)
       file.fail(record + " is stored with a compressed size of " + std::to_string(e.compressed) +

@@ -88,11 +88,15 @@ PcdHeader inspect_header(const fs::path& path) {
   std::string line;
   for (int lines = 0; std::getline(in, line); ++lines) {
     if (lines > 64) fail(path, "no DATA line in the first 64 lines; not a PCD file?");
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
     std::istringstream words(line);
     std::string key, word;
     words >> key;
-    if (key.empty() || key[0] == '#') continue;
+    // PCL's parser skips empty lines but ends the header at a line of white space (a CRLF blank line).
+    if (key.empty())
+      fail(path, "header line " + std::to_string(lines + 1) +
+                     " holds only white space, where PCL's reader ends the header; expected a header line or none");
+    if (key[0] == '#') continue;
     std::vector<std::string> values;
     while (words >> word) values.push_back(word);
     // PCL applies every line in turn (a second FIELDS line resets the types and offsets): one each.

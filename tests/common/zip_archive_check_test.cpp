@@ -327,6 +327,9 @@ BOOST_AUTO_TEST_CASE(a_damaged_central_directory_is_refused) {
   poke(bad, l.central[1] + 8, 1, 2);  // flags: encrypted
   BOOST_TEST(refused(dir.write("b.pt", bad), "record 'archive/code/__torch__.py' is encrypted"));
   bad = good;
+  poke(bad, l.central[3] + 8, 0x20, 2);  // flags: compressed patched data (fuzz_checkpoint)
+  BOOST_TEST(refused(dir.write("p.pt", bad), "record 'archive/version' holds patched data"));
+  bad = good;
   poke(bad, l.central[3] + 42, l.central[0], 4);  // a local header offset inside the directory
   BOOST_TEST(refused(dir.write("c.pt", bad), "record 'archive/version': its local header (offset"));
   bad = good;

@@ -292,6 +292,34 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_sizes_that_disagree_with_types) {
   fs::remove_all(dir);
 }
 
+// PCL's header parser skips empty lines but stops at a line of white space ("\r" of a CRLF blank
+// line): the header before it was never read and PCL dereferenced a null pointer (SEGV).
+BOOST_AUTO_TEST_CASE(fuzz_regression_white_space_line_in_the_header) {
+  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_white_space_line_in_header.pcd";
+  const std::string m = message_of([&] { read_points(file); });
+  BOOST_TEST(contains(m, "header line 1 holds only white space, where PCL's reader ends the header"), m);
+
+  const auto dir = test::temp_dir("pcd_crlf");
+  PointCloud c = bunny();
+  c.points.conservativeResize(3, 3);
+  c.normals.conservativeResize(3, 3);
+  const std::string good = pcl_point_normal_pcd(c, false);
+  // CRLF line ends throughout (header and ASCII data) read as LF ones; an empty line is skipped.
+  std::string crlf;
+  for (const char ch : good) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+  write_file(dir / "crlf.pcd", crlf);
+  BOOST_TEST(all_close(read_points(dir / "crlf.pcd").points, c.points, kFloatTol));
+  std::string empty_line = good;
+  empty_line.insert(empty_line.find("FIELDS"), "\n");
+  write_file(dir / "empty_line.pcd", empty_line);
+  BOOST_TEST(all_close(read_points(dir / "empty_line.pcd").points, c.points, kFloatTol));
+  std::string blank = crlf;
+  blank.insert(blank.find("FIELDS"), "\r\n");
+  write_file(dir / "blank.pcd", blank);
+  BOOST_TEST(contains(message_of([&] { read_points(dir / "blank.pcd"); }), "header line 3 holds only white space"));
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(meshes_round_trip_in_ply_off_and_obj_with_normals) {
   const auto dir = test::temp_dir("mesh_io");
   TriangleMesh mesh = octahedron();

@@ -278,6 +278,16 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_archive_libtorch_refuses_after_opening_is_a
     BOOST_TEST(std::string(e.what()) == found.string() + ": a zip archive with no records; expected a PyTorch archive "
                                                          "(its records in one folder, with a version record)");
   }
+  // The seed checkpoint with flag bit 5 (patched data) on records, the version among them:
+  // libtorch's reader refused it in the same place.
+  const fs::path patched = found.parent_path() / "checkpoint_patched_version_leak.pt";
+  try {
+    rn::load_field_checkpoint(patched, *field, nullptr);
+    BOOST_FAIL("expected vc3d::InputError");
+  } catch (const vc3d::InputError& e) {
+    BOOST_TEST(std::string(e.what()).find("' holds patched data (flag bit 5), not supported") != std::string::npos,
+               e.what());
+  }
 }
 
 BOOST_AUTO_TEST_CASE(fuzz_regression_damaged_torchscript_is_an_input_error) {

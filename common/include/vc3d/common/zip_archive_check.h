@@ -14,12 +14,12 @@ namespace vc3d {
 /// present, the ZIP64 locator and record (PyTorch always writes them), the 32-bit fields agreeing
 /// with the ZIP64 ones; the central directory inside the file, before the end records, holding
 /// exactly its recorded number of entries; for every entry, ZIP64 extra fields where its sizes or
-/// offset are saturated, no encryption, method 0 (stored, compressed size == uncompressed size) or
-/// 8 (deflate, what libtorch writes for TorchScript code), a local header with its signature, the
-/// central entry's name and method, the data inside the file before the central directory and
-/// overlapping no other entry's, a deflate stream that ends exactly at its compressed size and
-/// inflates to exactly its uncompressed size, and the data's CRC-32 (zlib's crc32) equal to the
-/// recorded one.
+/// offset are saturated, no encryption, no patched data (flag bit 5), method 0 (stored, compressed
+/// size == uncompressed size) or 8 (deflate, what libtorch writes for TorchScript code), a local
+/// header with its signature, the central entry's name and method, the data inside the file before
+/// the central directory and overlapping no other entry's, a deflate stream that ends exactly at
+/// its compressed size and inflates to exactly its uncompressed size, and the data's CRC-32 (zlib's
+/// crc32) equal to the recorded one.
 /// Not checked: what the records mean (pickles, TorchScript code), data descriptors, comments,
 /// duplicate names. A crafted archive with correct CRC-32s passes.
 /// @param path  the archive (a .pt checkpoint or weights file)
