@@ -72,6 +72,19 @@ std::string message_of(F&& f) {
   return "";
 }
 
+// The bunny's first three points with their normals: a small cloud for hand-edited files.
+PointCloud three_points() {
+  PointCloud c = bunny();
+  c.points.conservativeResize(3, 3);
+  c.normals.conservativeResize(3, 3);
+  return c;
+}
+
+// read_points' message for a file of tests/fuzz/regressions/.
+std::string regression_message(const std::string& name) {
+  return message_of([&] { read_points(fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions" / name); });
+}
+
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 // A regular octahedron with outward (counter-clockwise) faces: every vertex normal is the
@@ -220,16 +233,13 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_huge_leading_point_count) {
 // PCL's header parser goes on past DATA through empty lines, comments and keyword lines: a binary
 // body whose first line began with COLUMNS replaced the fields and PCL read out of bounds.
 BOOST_AUTO_TEST_CASE(fuzz_regression_header_keyword_after_data) {
-  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_header_keyword_after_data.pcd";
-  const std::string m = message_of([&] { read_points(file); });
+  const std::string m = regression_message("pcd_header_keyword_after_data.pcd");
   BOOST_TEST(contains(m, "begin with a line starting 'COLUMNS'"), m);
 
   // Data bytes that look like an empty line, a comment or a keyword: PCL parses the first two
   // and reads the points; a keyword after them is refused.
   const auto dir = test::temp_dir("pcd_after_data");
-  PointCloud c = bunny();
-  c.points.conservativeResize(3, 3);
-  c.normals.conservativeResize(3, 3);
+  PointCloud c = three_points();
   const float newline_first = [] {  // a float whose first (little-endian) byte is '\n'
     const std::uint32_t bits = 0x3f80000a;
     float f;
@@ -257,14 +267,11 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_header_keyword_after_data) {
 // PCL takes a field's offset from SIZE and its decoding from TYPE (float32 with no TYPE line) and
 // checks neither against the other: SIZE 1 for a field read as a float read past the last point.
 BOOST_AUTO_TEST_CASE(fuzz_regression_sizes_that_disagree_with_types) {
-  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_size_without_type.pcd";
-  const std::string m = message_of([&] { read_points(file); });
+  const std::string m = regression_message("pcd_size_without_type.pcd");
   BOOST_TEST(contains(m, "no TYPE line, so PCL reads field 'x' as a 4-byte float, but its SIZE is 8"), m);
 
   const auto dir = test::temp_dir("pcd_types");
-  PointCloud c = bunny();
-  c.points.conservativeResize(3, 3);
-  c.normals.conservativeResize(3, 3);
+  const PointCloud c = three_points();
   const std::string good = pcl_point_normal_pcd(c, true);
   const auto edit = [&](const std::string& from, const std::string& to) {
     std::string s = good;
@@ -295,14 +302,11 @@ BOOST_AUTO_TEST_CASE(fuzz_regression_sizes_that_disagree_with_types) {
 // PCL's header parser skips empty lines but stops at a line of white space ("\r" of a CRLF blank
 // line): the header before it was never read and PCL dereferenced a null pointer (SEGV).
 BOOST_AUTO_TEST_CASE(fuzz_regression_white_space_line_in_the_header) {
-  const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/pcd_white_space_line_in_header.pcd";
-  const std::string m = message_of([&] { read_points(file); });
+  const std::string m = regression_message("pcd_white_space_line_in_header.pcd");
   BOOST_TEST(contains(m, "header line 1 holds only white space, where PCL's reader ends the header"), m);
 
   const auto dir = test::temp_dir("pcd_crlf");
-  PointCloud c = bunny();
-  c.points.conservativeResize(3, 3);
-  c.normals.conservativeResize(3, 3);
+  const PointCloud c = three_points();
   const std::string good = pcl_point_normal_pcd(c, false);
   // CRLF line ends throughout (header and ASCII data) read as LF ones; an empty line is skipped.
   std::string crlf;
