@@ -1,6 +1,7 @@
 #include "vc3d/common/zip_archive_check.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
@@ -447,15 +448,10 @@ void check_torch_archive(const std::filesystem::path& path, std::uint64_t min_ve
     read_data(file, *e, in, out,
               [&](const unsigned char* p, std::size_t n) { text.append(reinterpret_cast<const char*>(p), n); });
     // Leading white space, then the decimal digits (what follows them is ignored, as the reader does).
-    std::size_t i = text.find_first_not_of(" \t\n\v\f\r");
+    const std::size_t first = std::min(text.find_first_not_of(" \t\n\v\f\r"), text.size());
     std::uint64_t version = 0;
-    bool digits = false, too_big = false;
-    for (; i < text.size() && text[i] >= '0' && text[i] <= '9'; ++i) {
-      const auto digit = static_cast<std::uint64_t>(text[i] - '0');
-      too_big = too_big || version > (UINT64_MAX - digit) / 10;
-      version = version * 10 + digit;
-      digits = true;
-    }
+    const std::errc error = std::from_chars(text.data() + first, text.data() + text.size(), version).ec;
+    const bool digits = error != std::errc::invalid_argument, too_big = error == std::errc::result_out_of_range;
     const std::string range = std::to_string(min_version) + " to " + std::to_string(max_version);
     if (!digits)
       file.fail(record + " holds '" + printable(text) + "'; expected the archive's format version, a number from " +

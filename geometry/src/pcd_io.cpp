@@ -226,7 +226,7 @@ PointCloud read_pcd_points(const fs::path& path, const PlyReadOptions& options) 
     if (reader.read(path.string(), cloud) < 0) throw std::runtime_error("PCL could not read PCD file " + path.string());
   }
   const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
-  if (n != header.points || cloud.data.size() < n * cloud.point_step)
+  if (n != header.points)
     throw std::runtime_error("PCD file " + path.string() + ": read " + std::to_string(n) + " points, the header declares " +
                              std::to_string(header.points));
   return cloud_from_pcl(cloud, "PCD file " + path.string(), options, /*skip_invalid=*/true);

@@ -192,7 +192,7 @@ pcl::PCLPointCloud2 load_cloud(const fs::path& path, const PlyHeader& header) {
   if (reader.read(path.string(), cloud) < 0)
     throw std::runtime_error("PCL could not read PLY file " + path.string());
   const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
-  if (n != vertex->count || cloud.data.size() < n * cloud.point_step)
+  if (n != vertex->count)
     throw std::runtime_error("PLY file " + path.string() + ": read " + std::to_string(n) +
                              " vertices, the header declares " + std::to_string(vertex->count));
   return cloud;
