@@ -322,7 +322,7 @@ AllReduceStats ProcessGroup::gradient_totals() const { return impl_->totals; }
 std::int64_t ProcessGroup::gradient_steps() const { return impl_->steps; }
 
 AllReduceStats ProcessGroup::average_gradients(const std::vector<torch::Tensor>& parameters) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = common::Clock::now();
   AllReduceStats stats;
   ++impl_->steps;
   if (!distributed()) return stats;
@@ -390,8 +390,7 @@ AllReduceStats ProcessGroup::average_gradients(const std::vector<torch::Tensor>&
   }
   stats.buckets = static_cast<int>(buckets.size());
 #endif
-  stats.seconds =
-      common::seconds_since(start);
+  stats.seconds = common::seconds_since(start);
   impl_->totals.bytes += stats.bytes;
   impl_->totals.buckets += stats.buckets;
   impl_->totals.seconds += stats.seconds;

@@ -201,7 +201,7 @@ LocalLaunchResult launch_local_ranks(const std::vector<std::string>& args,
   std::vector<pid_t> pids(n, -1);
   std::vector<bool> running(n, false);
   const pid_t launcher = ::getpid();
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = common::Clock::now();
   SignalForwarding forwarding;
 
   auto kill_all = [&](int sig) {

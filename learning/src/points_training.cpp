@@ -2,7 +2,6 @@
 #include "vc3d/learning/points_training.h"
 
 #include <algorithm>
-#include <chrono>
 #include <csignal>
 #include <cmath>
 #include <iomanip>

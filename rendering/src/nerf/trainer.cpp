@@ -1,6 +1,5 @@
 #include "vc3d/rendering/nerf/trainer.h"
 
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
@@ -168,7 +167,7 @@ double NerfTrainer::learning_rate(std::int64_t step) const {
 }
 
 StepStats NerfTrainer::step() {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = common::Clock::now();
   // The grid refresh draws from the step's stream on every process (the same cells everywhere),
   // then the rays, as one process does; each process evaluates its share of the cells.
   at::Generator gen = step_generator(options_.seed, step_);
@@ -177,7 +176,7 @@ StepStats NerfTrainer::step() {
     if (options_.world_size > 1 && !hooks_.sum_grid_density)
       throw std::logic_error("NerfTrainer: a run of " + std::to_string(options_.world_size) +
                              " processes needs StepHooks::sum_grid_density");
-    const auto grid_start = std::chrono::steady_clock::now();
+    const auto grid_start = common::Clock::now();
     GridUpdateShare share;
     share.part = options_.rank;
     share.parts = options_.world_size;
@@ -213,7 +212,7 @@ StepStats NerfTrainer::step() {
   loss.backward();
   double sync_seconds = 0;
   if (hooks_.after_backward) {
-    const auto sync_start = std::chrono::steady_clock::now();
+    const auto sync_start = common::Clock::now();
     hooks_.after_backward(field_->parameters());
     sync_seconds = common::seconds_since(sync_start);
   }
