@@ -101,6 +101,24 @@ if(VC3D_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# The Makefile's `make demo` builds the targets named in its DEMO_TARGETS line: each must be a
+# target of this project (one naming rule: a program's target is its executable's name), or the
+# configure step fails here, so a renamed program cannot break `make demo` unnoticed.
+if(VC3D_BUILD_TOOLS AND VC3D_BUILD_BENCH)
+  file(STRINGS ${PROJECT_SOURCE_DIR}/Makefile vc3d_demo_line REGEX "^DEMO_TARGETS *=")
+  if(NOT vc3d_demo_line)
+    message(FATAL_ERROR "Makefile: no DEMO_TARGETS line; `make demo` builds the targets it names")
+  endif()
+  string(REGEX REPLACE "^DEMO_TARGETS *= *" "" vc3d_demo_targets "${vc3d_demo_line}")
+  separate_arguments(vc3d_demo_targets)
+  foreach(target IN LISTS vc3d_demo_targets)
+    if(NOT TARGET ${target})
+      message(FATAL_ERROR "Makefile: DEMO_TARGETS names '${target}', which is not a target of this "
+        "project; expected one of the programs' names (vc3d-tools, vc3d-bench-*)")
+    endif()
+  endforeach()
+endif()
+
 # libFuzzer targets (tests/fuzz/, `make fuzz`): only in a clang build folder of their own.
 option(VC3D_FUZZ "Build the libFuzzer targets of the readers (clang; see make fuzz)" OFF)
 if(VC3D_FUZZ)

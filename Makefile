@@ -49,7 +49,7 @@ test: test-deps build
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
 FUZZ_RUNS ?= -1
-FUZZ_TARGETS ?= ply points blender config checkpoint cube_meta
+FUZZ_TARGETS ?= ply points blender config checkpoint cube_meta npy
 # EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen would switch to its own aligned allocator, whose
 # frees do not match the allocations of the uninstrumented PCL (heap-buffer-overflow in
 # GreedyProjectionTriangulation's destructor); glibc's malloc is 16-byte aligned, as Eigen assumes

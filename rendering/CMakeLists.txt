@@ -29,6 +29,9 @@ vc3d_add_library(rendering
     src/nerf/blender_dataset.cpp
     src/nerf/photo.cpp
     src/nerf/capture_dataset.cpp
+    src/nerf/npy_matrix.cpp
+    src/nerf/ndc_rays.cpp
+    src/nerf/scene_model.cpp
     src/nerf/colmap_model.cpp
     src/nerf/scene_transform.cpp
     src/nerf/trainer.cpp

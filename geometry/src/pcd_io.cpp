@@ -217,7 +217,7 @@ PcdHeader inspect_header(const fs::path& path) {
 
 }  // namespace
 
-PointCloud read_pcd_points(const fs::path& path, const PlyReadOptions& options) {
+PointCloud read_pcd_points(const fs::path& path, const PlyReadOptions& options, std::vector<std::string>* notes) {
   const PcdHeader header = inspect_header(path);
   pcl::PCLPointCloud2 cloud;
   {
@@ -229,7 +229,13 @@ PointCloud read_pcd_points(const fs::path& path, const PlyReadOptions& options) 
   if (n != header.points)
     throw std::runtime_error("PCD file " + path.string() + ": read " + std::to_string(n) + " points, the header declares " +
                              std::to_string(header.points));
-  return cloud_from_pcl(cloud, "PCD file " + path.string(), options, /*skip_invalid=*/true);
+  const std::string label = "PCD file " + path.string();
+  PointCloud out = cloud_from_pcl(cloud, label, options, /*skip_invalid=*/true);
+  if (notes && out.points.rows() < static_cast<Eigen::Index>(n))
+    notes->push_back(label + ": left out " + std::to_string(n - std::size_t(out.points.rows())) + " of " +
+                     std::to_string(n) + " points whose x, y and z are NaN (PCL's invalid points)");
+  settle_normals(out, label, options, notes);
+  return out;
 }
 
 void write_pcd_points(const fs::path& path, const PointCloud& cloud) {

@@ -3,6 +3,7 @@
 // into a PointCloud, shared by ply_io.cpp and pcd_io.cpp. PCL's typed loaders silently zero
 // double-typed fields (docs/toolchain.md), so fields are decoded here by their declared type.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -33,12 +34,19 @@ inline std::size_t element_bytes(std::uint8_t datatype) {
   }
 }
 
+// Field names compare without case: PDAL writes X Y Z.
+inline bool same_name(const std::string& a, const std::string& b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
 // Reads field `name` of point i (first element of the field) as double.
 class FieldReader {
  public:
   FieldReader(const pcl::PCLPointCloud2& cloud, const std::string& name) : cloud_(cloud) {
     for (const auto& f : cloud.fields) {
-      if (f.name == name) {
+      if (same_name(f.name, name)) {
         offset_ = f.offset;
         type_ = f.datatype;
         found_ = true;
@@ -149,9 +157,9 @@ inline void check_finite(const Points& values, const char* what, const std::stri
                                     " is not finite (" + std::to_string(values(i, k)) + "); expected finite values");
 }
 
-// Positions (x, y, z), normals (nx/ny/nz or PCL's normal_x/normal_y/normal_z), colours (packed
-// rgb/rgba or red/green/blue, 8-bit) and quality of a PCL cloud, checked as read_ply_points
-// documents. With `skip_invalid`, points whose x, y and z are all NaN (PCL's marker of an
+// Positions (x, y, z, in any case), normals (nx/ny/nz or PCL's normal_x/normal_y/normal_z, not
+// yet checked: settle_normals does), colours (packed rgb/rgba or red/green/blue, 8-bit) and
+// quality of a PCL cloud, checked as read_ply_points documents. With `skip_invalid`, points whose x, y and z are all NaN (PCL's marker of an
 // invalid point of an organised scan) are left out; any other non-finite value throws.
 inline PointCloud cloud_from_pcl(const pcl::PCLPointCloud2& cloud, const std::string& label,
                                  const PlyReadOptions& options, bool skip_invalid) {
@@ -175,20 +183,9 @@ inline PointCloud cloud_from_pcl(const pcl::PCLPointCloud2& cloud, const std::st
   PointCloud out;
   out.points = read_fields(cloud, "x", "y", "z", kept);
   check_finite(out.points, "position", label, kept);
-  if (normals) {
+  if (normals) {  // checked by settle_normals (point_formats.h): NaN normals are missing ones
     out.normals = normal_x ? read_fields(cloud, "normal_x", "normal_y", "normal_z", kept)
                            : read_fields(cloud, "nx", "ny", "nz", kept);
-    check_finite(out.normals, "normal", label, kept);
-    if (options.normalise_normals) {
-      for (Eigen::Index i = 0; i < out.normals.rows(); ++i) {
-        const double len = out.normals.row(i).norm();
-        if (!(len > 0))
-          throw std::invalid_argument(label + ": normal of vertex " +
-                                      std::to_string(kept.empty() ? std::size_t(i) : kept[std::size_t(i)]) +
-                                      " has zero length; expected non-zero");
-        out.normals.row(i) /= len;
-      }
-    }
   }
   // PCL packs red/green/blue(/alpha) into one 32-bit "rgb" or "rgba" field, 0x(AA)RRGGBB.
   for (const char* packed : {"rgb", "rgba"}) {

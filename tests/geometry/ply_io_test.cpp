@@ -165,7 +165,10 @@ BOOST_AUTO_TEST_CASE(bad_input) {
              "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
              "property float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
              "end_header\n0 0 0 nan 0 1\n");
-  BOOST_CHECK_THROW(read_ply_points(dir / "nan_normal.ply"), std::invalid_argument);
+  // The file's only normal is NaN: it holds no normals (point_io.h's rule), which an input that
+  // needs oriented points refuses.
+  BOOST_TEST(!read_ply_points(dir / "nan_normal.ply").has_normals());
+  BOOST_CHECK_THROW(read_ply_points(dir / "nan_normal.ply", {true, true}), std::invalid_argument);
   // No x/y/z.
   write_file(dir / "noxyz.ply",
              "ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n");

@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 #include <utility>
+#include <vector>
 
 #include <boost/test/unit_test.hpp>
 
@@ -209,8 +210,12 @@ BOOST_AUTO_TEST_CASE(xyz_as_cgal_writes_it) {
   BOOST_TEST(contains(message_of([&] { read_points(dir / "text.xyz"); }), "line 1"));
   write_file(dir / "a.pwn", "0 0 0\n");
   BOOST_TEST(contains(message_of([&] { read_points(dir / "a.pwn"); }), "expected 6 numbers"));
-  write_file(dir / "zero.pwn", "0 0 0 0 0 0\n");
-  BOOST_TEST(contains(message_of([&] { read_points(dir / "zero.pwn"); }), "zero length"));
+  // All-zero normals are no normals (point_io.h's rule), said in a note; refused when needed.
+  write_file(dir / "zero.pwn", "0 0 0 0 0 0\n1 1 1 0 0 0\n");
+  std::vector<std::string> notes;
+  BOOST_TEST(!read_points(dir / "zero.pwn", {}, &notes).has_normals());
+  BOOST_TEST(notes.size() == 1u);
+  BOOST_TEST(contains(message_of([&] { read_points(dir / "zero.pwn", {true, true}); }), "holds no normals"));
   PlyReadOptions oriented;
   oriented.require_normals = true;
   BOOST_TEST(contains(message_of([&] { read_points(dir / "a.xyz", oriented); }), "no normals"));

@@ -159,6 +159,7 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
   std::ofstream(dir / "truncated.pcd", std::ios::binary) << pcd.substr(0, pcd.size() - 7);
   std::ofstream(dir / "nan.xyz") << "0 0 0 0 0 1\n1 0 nan 0 0 1\n0 1 0 0 0 1\n";
   std::ofstream(dir / "scan.las") << "LASF";
+  write_ply_points(dir / "empty.ply", PointCloud{});  // zero vertices
   const std::string good = (dir / "good.ply").string();
   const struct {
     std::string args;
@@ -178,6 +179,7 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
       {"--input " + (dir / "scan.las").string(), "unknown extension"},
       {"--input " + good + " --format stl", "mesh format"},
       {"--input " + good + " --format pcd", "points format for a mesh"},
+      {"--input " + (dir / "empty.ply").string(), "no points"},
   };
   int n = 0;
   for (const auto& c : cases) {
@@ -187,7 +189,7 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
     const std::string text = read(log);
     BOOST_TEST(text.find("vc3d-reconstruct:") != std::string::npos, c.why);
     BOOST_TEST(std::count(text.begin(), text.end(), '\n') == 1, c.why << ": " << text);
-    BOOST_TEST(!fs::exists(out / "mesh.ply"), c.why);
+    BOOST_TEST(!fs::exists(out), c.why << ": a refused run leaves --output-dir as it was (absent)");
   }
   BOOST_TEST(run("--help", dir / "help.txt") == 0);
   fs::remove_all(dir);

@@ -6,6 +6,10 @@
 #include <unistd.h>
 
 namespace vc3d::tools {
+namespace {
+// Seconds between lines at most when stderr is not a terminal.
+constexpr int kSteadySeconds = 10;
+}  // namespace
 
 Progress::Progress(std::string label, std::size_t total, std::size_t start)
     : label_(std::move(label)),
@@ -21,8 +25,11 @@ void Progress::update(std::size_t done, const std::string& message) {
   const int decile = total_ ? static_cast<int>(10 * done / total_) : -1;
   if (tty_) {
     if (now - last_ < std::chrono::milliseconds(100) && done != total_) return;
-  } else if (total_ ? decile == last_decile_ : now - last_ < std::chrono::seconds(5)) {
-    return;
+  } else {
+    // A file or a pipe: a line at each tenth of the work and at least every kSteadySeconds, so a
+    // log shows a steady pace even when the step count is a cap a time budget never reaches.
+    const bool new_decile = total_ && decile != last_decile_;
+    if (!new_decile && now - last_ < std::chrono::seconds(kSteadySeconds)) return;
   }
   last_ = now;
   last_decile_ = decile;

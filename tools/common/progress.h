@@ -1,6 +1,7 @@
 #pragma once
 // Progress on stderr for long work: done/total, elapsed time, rate (per second) and ETA; a
-// rewritten line on a terminal, a line every ~10% otherwise.
+// rewritten line on a terminal; otherwise (a file or a pipe) a line at every tenth of the work and
+// at least every 10 s.
 
 #include <chrono>
 #include <cstddef>

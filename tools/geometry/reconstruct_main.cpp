@@ -6,6 +6,7 @@
 #include "brick_checkpoint.h"
 #include "surface_run.h"
 #include "tool_main.h"
+#include "vc3d/common/input_error.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/reconstruct_memory.h"
 
@@ -79,6 +80,9 @@ int main(int argc, char** argv) {
     std::optional<g::TriangleMesh> ref;
     if (!reference.empty()) ref = g::read_mesh(reference);
     const g::PointStream header(in);  // checks the file before any work (non-PLY formats: read whole)
+    if (header.size() == 0)  // e.g. a PLY of zero vertices: refused before the folder is claimed
+      throw vc3d::InputError("input " + in + " holds no points; expected an oriented point cloud or a mesh's vertices");
+    for (const std::string& note : header.notes()) std::cerr << "vc3d-reconstruct: " << note << "\n";
     // What the reconstruction will need, from the point count: refused here, before anything is
     // written, when it exceeds the available memory.
     g::require_reconstruct_memory(options, header.size(), header.has_normals());

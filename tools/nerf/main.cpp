@@ -118,6 +118,7 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
   const rn::CaptureSplit capture =
       rn::load_capture_split(data, "train", vn::capture_options(recipe, recipe.data.max_views, scene));
   const rn::BlenderSplit& train = capture.views;
+  const rn::SceneModel scene_model = vn::apply_scene_model(recipe, capture);
   std::optional<rn::BlenderSplit> val;
   if (recipe.n_val_views > 0)
     val = rn::load_capture_split(data, "test", vn::capture_options(recipe, recipe.n_val_views, scene)).views;
@@ -164,9 +165,10 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
     std::cerr << "vc3d-nerf train: resumed at step " << trainer.steps_done() << " ("
               << format(trainer.elapsed_seconds(), 1) << " s trained)\n";
   }
-  std::cerr << "vc3d-nerf train: " << to_string(capture.layout) << " capture, scene centre ("
-            << scene.centre[0] << ", " << scene.centre[1] << ", " << scene.centre[2] << ") scale "
-            << scene.scale << "\n";
+  std::cerr << "vc3d-nerf train: " << to_string(capture.layout) << " capture"
+            << (capture.forward_facing ? " (forward-facing)" : "") << ", scene model " << rn::to_string(scene_model)
+            << ", scene centre (" << scene.centre[0] << ", " << scene.centre[1] << ", " << scene.centre[2]
+            << ") scale " << scene.scale << "\n";
   std::cerr << "vc3d-nerf train: " << trainer.field().describe() << ", " << train.images.size(0)
             << " views " << train.width << "x" << train.height << ", sampler "
             << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
@@ -227,6 +229,13 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   auto config = vc3d::tools::load_config(opts);
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
+  if (recipe.scene_model != rn::SceneModel::box) {
+    // The scene model is fitted on the training split, in the frame the checkpoint was trained in.
+    const fs::path weights = checkpoint.empty() ? vc3d::tools::data_path(recipe.shipped_weights) : checkpoint;
+    const rn::SceneTransform scene = rn::checkpoint_scene_transform(weights);
+    vc3d::tools::nerf::apply_scene_model(
+        recipe, rn::load_capture_split(data, "train", vc3d::tools::nerf::capture_options(recipe, 0, scene)));
+  }
   LoadedModel model = load_model(recipe, checkpoint);
   const rn::BlenderSplit test =
       rn::load_capture_split(data, "test", vc3d::tools::nerf::capture_options(recipe, max_views, model.scene)).views;
@@ -382,7 +391,7 @@ int run_export_mesh(const vc3d::tools::CommonOptions& opts, const fs::path& chec
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"vc3d-nerf: train, evaluate, render and mesh NeRFs of Blender, nerfstudio and COLMAP captures"};
+  CLI::App app{"vc3d-nerf: train, evaluate, render and mesh NeRFs of Blender, nerfstudio, LLFF and COLMAP captures"};
   app.require_subcommand(1);
   vc3d::tools::CommonOptions train_opts, eval_opts, render_opts;
   fs::path train_data, eval_data, eval_ckpt, render_ckpt;
@@ -391,7 +400,7 @@ int main(int argc, char** argv) {
   int max_views = 0, render_views = 0;
   auto* train = app.add_subcommand("train", "Train a field (checkpoints in --output-dir)");
   vc3d::tools::add_common_options(*train, train_opts);
-  train->add_option("--data", train_data, "Capture folder: Blender, nerfstudio or COLMAP layout")->required();
+  train->add_option("--data", train_data, "Capture folder: Blender, nerfstudio, LLFF or COLMAP layout")->required();
   train->add_flag("--resume", resume, "Continue from <output-dir>/checkpoint.pt");
   train->add_option("--max-minutes", max_minutes, "Training time budget (overrides the config)")
       ->check(vc3d::tools::number_range(0, 1e6));
@@ -399,7 +408,7 @@ int main(int argc, char** argv) {
   vc3d::tools::add_data_parallel_options(*train, parallel);
   auto* evaluate = app.add_subcommand("evaluate", "PSNR/SSIM over the test split -> metrics.json");
   vc3d::tools::add_common_options(*evaluate, eval_opts);
-  evaluate->add_option("--data", eval_data, "Capture folder: Blender, nerfstudio or COLMAP layout")->required();
+  evaluate->add_option("--data", eval_data, "Capture folder: Blender, nerfstudio, LLFF or COLMAP layout")->required();
   evaluate->add_option("--checkpoint", eval_ckpt, "Checkpoint (default: the shipped weights)");
   evaluate->add_option("--max-views", max_views, "Evaluate the first N test views (0: all)")
       ->check(vc3d::tools::integer_range(0, 1000000));

@@ -38,6 +38,8 @@ NerfRecipe read_recipe(Config& c) {
   n.points_half_extent = c.get<double>("data.points_half_extent", n.points_half_extent);
   n.points_quantile = c.get<double>("data.points_quantile", n.points_quantile);
   r.holdout_every = c.get<int>("data.holdout_every", r.holdout_every);
+  r.longest_side = c.get<int>("data.longest_side", r.longest_side);
+  r.scene_model = rn::parse_scene_model(c.get<std::string>("scene.model", rn::to_string(r.scene_model)));
   r.loop.render_chunk = c.get<long long>("renderer.chunk_size", 16384);
   // field
   auto& f = r.field;
@@ -130,8 +132,17 @@ rn::CaptureOptions capture_options(const NerfRecipe& recipe, int max_views,
   o.image.max_views = max_views;
   o.normalization = recipe.normalization;
   o.holdout_every = recipe.holdout_every;
+  o.longest_side = recipe.longest_side;
   if (transform) o.transform = *transform;
   return o;
+}
+
+rn::SceneModel apply_scene_model(NerfRecipe& recipe, const rn::CaptureSplit& train) {
+  const rn::SceneModel model = rn::choose_scene_model(recipe.scene_model, train);
+  rn::apply_scene_model(model, train, recipe.sampler, recipe.field, recipe.occupancy ? &*recipe.occupancy : nullptr);
+  recipe.data.width = train.views.width;
+  recipe.data.height = train.views.height;
+  return model;
 }
 
 torch::Tensor background_tensor(const NerfRecipe& recipe) {

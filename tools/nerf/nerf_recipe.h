@@ -23,6 +23,9 @@ struct NerfRecipe {
   rendering::nerf::BlenderOptions data;
   rendering::nerf::NormalizationOptions normalization;  // data.normalization, camera_radius, ...
   int holdout_every = 8;                  // data.holdout_every: test frame every n-th (no lists)
+  int longest_side = 0;                   // data.longest_side: > 0, the output size from the
+                                          // photographs' aspect ratio (data.image_size ignored)
+  rendering::nerf::SceneModel scene_model = rendering::nerf::SceneModel::box;  // scene.model
   rendering::nerf::TrainingLoopOptions loop;  // its render_chunk is renderer.chunk_size
   int n_val_views = 2;                    // test views rendered for validation PSNR
   // Rendering.
@@ -54,5 +57,10 @@ void require_training_memory(const NerfRecipe& recipe);
 
 /// The same for rendering images of `rays` rays in chunks of renderer.chunk_size.
 void require_render_memory(const NerfRecipe& recipe, std::int64_t rays);
+
+/// Resolves the recipe's scene model for the capture whose training split is `train`
+/// (scene_model.h) and sets up the sampler, field and occupancy grid for it; the image size
+/// becomes the split's. Returns the model used.
+rendering::nerf::SceneModel apply_scene_model(NerfRecipe& recipe, const rendering::nerf::CaptureSplit& train);
 
 }  // namespace vc3d::tools::nerf

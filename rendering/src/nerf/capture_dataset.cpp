@@ -1,8 +1,10 @@
 #include "vc3d/rendering/nerf/capture_dataset.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -13,6 +15,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vc3d/common/input_error.h"
+#include "vc3d/rendering/nerf/ndc_rays.h"
+#include "npy_matrix.h"
 #include "photo.h"
 
 namespace vc3d::rendering::nerf {
@@ -38,6 +42,7 @@ struct Frame {
   PixelCamera camera;      // at (camera.width, camera.height), or zeros when unknown
   double angle_x = 0, angle_y = 0;  // nerfstudio camera_angle_x / _y when no fl_x / fl_y
   fs::path source;         // the pose file, for messages
+  double near = 0, far = 0;  // LLFF's depth bounds (capture units), 0 when unknown
 };
 
 // A path written in a pose file, relative to `base`, that must stay inside it.
@@ -240,6 +245,105 @@ ColmapCapture read_colmap(const fs::path& root) {
   return out;
 }
 
+// ---- LLFF ---------------------------------------------------------------------------------
+
+bool is_image_file(const fs::path& p) {
+  std::string ext = p.extension().string();
+  for (auto& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
+}
+
+// The image files of `dir`, sorted by name.
+std::vector<fs::path> sorted_images(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && is_image_file(e.path())) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The image folder to read: images/ or images_N/, the smallest whose photographs' longest side
+// is at least `want_longest` (the largest when none is, or when want_longest is 0).
+fs::path llff_image_dir(const fs::path& root, int want_longest) {
+  struct Candidate {
+    fs::path dir;
+    int longest;
+  };
+  std::vector<Candidate> found;
+  for (const auto& e : fs::directory_iterator(root)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_directory() || (name != "images" && name.rfind("images_", 0) != 0)) continue;
+    const auto files = sorted_images(e.path());
+    if (files.empty()) continue;
+    const cv::Mat first = detail::read_photo(files.front(), {0, 0, 0}, "the first image of " + e.path().string());
+    found.push_back({e.path(), std::max(first.cols, first.rows)});
+  }
+  if (found.empty()) fail(root, "an LLFF capture (poses_bounds.npy) without images/ or images_N/ holding images");
+  std::sort(found.begin(), found.end(), [](const Candidate& a, const Candidate& b) { return a.longest < b.longest; });
+  if (want_longest > 0)
+    for (const auto& c : found)
+      if (c.longest >= want_longest) return c.dir;
+  return found.back().dir;
+}
+
+std::vector<Frame> read_llff(const fs::path& root, int want_longest) {
+  const fs::path npy = root / "poses_bounds.npy";
+  const torch::Tensor rows = detail::read_npy_matrix(npy);
+  if (rows.size(1) != 17)
+    fail(npy, "shape (" + std::to_string(rows.size(0)) + ", " + std::to_string(rows.size(1)) +
+                  "); expected (images, 17): a 3x5 pose [R | t | (H, W, focal)] and near, far per image");
+  if (rows.size(0) < 1) fail(npy, "holds no pose");
+  if (!torch::isfinite(rows).all().item<bool>()) fail(npy, "holds a non-finite value");
+  const fs::path dir = llff_image_dir(root, want_longest);
+  const auto files = sorted_images(dir);
+  if (std::int64_t(files.size()) != rows.size(0))
+    fail(npy, std::to_string(rows.size(0)) + " poses for the " + std::to_string(files.size()) + " images of " +
+                  dir.string() + "; expected one row per image, in sorted file order");
+  std::vector<Frame> frames;
+  for (std::int64_t i = 0; i < rows.size(0); ++i) {
+    const std::string where = "row " + std::to_string(i) + " (" + files[std::size_t(i)].filename().string() + ")";
+    const torch::Tensor m = rows[i].narrow(0, 0, 15).view({3, 5});
+    const double h = m[0][4].item<double>(), w = m[1][4].item<double>(), f = m[2][4].item<double>();
+    if (!(h >= 1 && w >= 1 && f > 0)) fail(npy, where + ": H, W, focal = " + std::to_string(h) + ", " +
+                                                    std::to_string(w) + ", " + std::to_string(f) + "; expected positive");
+    Frame fr;
+    fr.source = npy;
+    fr.image = files[std::size_t(i)];
+    fr.key = fr.image.filename().generic_string();
+    // LLFF's (down, right, back) columns to OpenGL's (right, up, back): [col1, -col0, col2].
+    fr.c2w = torch::eye(4, torch::kDouble);
+    fr.c2w.narrow(0, 0, 3).select(1, 0).copy_(m.select(1, 1));
+    fr.c2w.narrow(0, 0, 3).select(1, 1).copy_(-m.select(1, 0));
+    fr.c2w.narrow(0, 0, 3).select(1, 2).copy_(m.select(1, 2));
+    fr.c2w.narrow(0, 0, 3).select(1, 3).copy_(m.select(1, 3));
+    fr.camera.width = static_cast<int>(std::lround(w));
+    fr.camera.height = static_cast<int>(std::lround(h));
+    fr.camera.fx = fr.camera.fy = f;
+    fr.camera.cx = 0.5 * w;
+    fr.camera.cy = 0.5 * h;
+    fr.near = rows[i][15].item<double>();
+    fr.far = rows[i][16].item<double>();
+    if (!(fr.near > 0 && fr.far > fr.near))
+      fail(npy, where + ": near, far = " + std::to_string(fr.near) + ", " + std::to_string(fr.far) +
+                    "; expected 0 < near < far");
+    frames.push_back(std::move(fr));
+  }
+  return frames;
+}
+
+// NeRF's LLFF normalisation: the mean camera centre as the origin, and 0.75 x the nearest near
+// bound as unit length (so the NDC near plane z = -1 lies before every view's content).
+SceneTransform llff_bounds_transform(const std::vector<Frame>& frames, const std::vector<std::size_t>& idx) {
+  SceneTransform t;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t i : idx) {
+    nearest = std::min(nearest, frames[i].near);
+    for (int a = 0; a < 3; ++a) t.centre[std::size_t(a)] += frames[i].c2w[a][3].item<double>() / double(idx.size());
+  }
+  t.scale = 1.0 / (0.75 * nearest);
+  return t;
+}
+
 // ---- splits -----------------------------------------------------------------------------
 
 void check_split_name(const std::string& split) {
@@ -292,10 +396,13 @@ struct Capture {
   fs::path pose_file;    // for messages
 };
 
-Capture read_capture(const fs::path& root, CaptureLayout layout) {
+Capture read_capture(const fs::path& root, CaptureLayout layout, int want_longest) {
   Capture c;
   c.layout = layout;
-  if (layout == CaptureLayout::nerfstudio) {
+  if (layout == CaptureLayout::llff) {
+    c.frames = read_llff(root, want_longest);
+    c.pose_file = root / "poses_bounds.npy";
+  } else if (layout == CaptureLayout::nerfstudio) {
     NerfstudioCapture ns = read_nerfstudio(root);
     c.frames = std::move(ns.frames);
     c.lists = std::move(ns.lists);
@@ -378,40 +485,58 @@ CaptureSplit load_frames(const Capture& capture, const std::vector<std::size_t>&
   out.layout = capture.layout;
   out.transform = transform;
   BlenderSplit& s = out.views;
-  s.width = o.image.width;
-  s.height = o.image.height;
+  int width = o.image.width, height = o.image.height;  // with longest_side: from the first photograph
   std::vector<torch::Tensor> images, poses;
   for (std::size_t i : idx) {
     const Frame& f = capture.frames[i];
     cv::Mat img = detail::read_photo(f.image, o.image.background, "named by " + f.source.string());
     PixelCamera cam = resolve_intrinsics(f, img.cols, img.rows);
-    const double want = double(o.image.width) / o.image.height, have = double(img.cols) / img.rows;
+    if (o.longest_side > 0 && images.empty()) {
+      const double k = double(o.longest_side) / std::max(img.cols, img.rows);
+      width = std::max(1, int(std::lround(img.cols * k)));
+      height = std::max(1, int(std::lround(img.rows * k)));
+    }
+    const double want = double(width) / height, have = double(img.cols) / img.rows;
     if (std::abs(want - have) > kAspectTolerance * have)
       fail(f.image, "is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                        ", whose aspect ratio differs from the requested " +
-                        std::to_string(o.image.width) + "x" + std::to_string(o.image.height) +
-                        " by more than 1%");
+                        ", whose aspect ratio differs from the " + (o.longest_side > 0 ? "first photograph's " : "requested ") +
+                        std::to_string(width) + "x" + std::to_string(height) + " by more than 1%");
+    if (capture.layout == CaptureLayout::llff) {
+      // hwf states the full-size photograph's aspect ratio: the images_N copy must keep it.
+      const double stated = double(f.camera.width) / f.camera.height;
+      if (std::abs(stated - have) > kAspectTolerance * have)
+        fail(f.source, "H, W = " + std::to_string(f.camera.height) + ", " + std::to_string(f.camera.width) +
+                           " of " + f.image.filename().string() + ", which is " + std::to_string(img.cols) + "x" +
+                           std::to_string(img.rows) + ": aspect ratios differ by more than 1%");
+    }
     if (cam.distorted()) img = undistort(img, cam, o.image.background);
     cam.k1 = cam.k2 = cam.k3 = cam.p1 = cam.p2 = 0;
-    const double sx = double(o.image.width) / cam.width, sy = double(o.image.height) / cam.height;
+    const double sx = double(width) / cam.width, sy = double(height) / cam.height;
     cam.fx *= sx;
     cam.cx *= sx;
     cam.fy *= sy;
     cam.cy *= sy;
-    cam.width = o.image.width;
-    cam.height = o.image.height;
-    images.push_back(detail::photo_tensor(img, o.image.width, o.image.height));
+    cam.width = width;
+    cam.height = height;
+    images.push_back(detail::photo_tensor(img, width, height));
     const torch::Tensor pose = poses_to_field_frame(f.c2w, transform).to(torch::kFloat);
     poses.push_back(pose);
     s.cameras.push_back(camera_from_pixels(pose, cam));
     out.intrinsics.push_back(cam);
     s.files.push_back(f.image);
   }
+  s.width = width;
+  s.height = height;
   s.images = torch::stack(images);
   s.camera_to_world = torch::stack(poses);
   s.focal_px = out.intrinsics.front().fx;
   s.camera_angle_x = 2 * std::atan(0.5 * s.width / s.focal_px);
   return out;
+}
+
+// The longest output side the options ask for (0: any).
+int want_longest(const CaptureOptions& o) {
+  return o.longest_side > 0 ? o.longest_side : std::max(o.image.width, o.image.height);
 }
 
 }  // namespace
@@ -421,6 +546,7 @@ std::string to_string(CaptureLayout layout) {
     case CaptureLayout::blender: return "blender";
     case CaptureLayout::nerfstudio: return "nerfstudio";
     case CaptureLayout::colmap: return "colmap";
+    case CaptureLayout::llff: return "llff";
   }
   return "blender";
 }
@@ -429,14 +555,19 @@ CaptureLayout detect_capture_layout(const fs::path& root) {
   if (!fs::is_directory(root)) fail(root, "capture folder not found");
   if (fs::exists(root / "transforms_train.json")) return CaptureLayout::blender;
   if (fs::exists(root / "transforms.json")) return CaptureLayout::nerfstudio;
+  if (fs::exists(root / "poses_bounds.npy")) return CaptureLayout::llff;
   if (!colmap_model_dir(root).empty()) return CaptureLayout::colmap;
   fail(root, "no capture found: looked for transforms_train.json (Blender), transforms.json "
-             "(nerfstudio), and sparse/0/cameras.{bin,txt} or sparse/cameras.{bin,txt} (COLMAP)");
+             "(nerfstudio), poses_bounds.npy (LLFF), and sparse/0/cameras.{bin,txt} or "
+             "sparse/cameras.{bin,txt} (COLMAP)");
 }
 
 void validate(const CaptureOptions& o) {
   validate(o.image);
   validate(o.normalization);
+  if (o.longest_side < 0)
+    throw std::invalid_argument("CaptureOptions.longest_side = " + std::to_string(o.longest_side) +
+                                ", expected >= 0 (0: image.width x image.height)");
   if (o.holdout_every < 2)
     throw std::invalid_argument("CaptureOptions.holdout_every = " + std::to_string(o.holdout_every) +
                                 ", expected >= 2");
@@ -457,10 +588,15 @@ SceneTransform capture_scene_transform(const fs::path& root, const CaptureOption
     if (n.mode == PoseNormalization::automatic || n.mode == PoseNormalization::none) return {};
     return fit_scene_transform(blender_train_poses(root), torch::Tensor(), n);
   }
-  const Capture capture = read_capture(root, layout);  // read and checked whatever the mode
+  const Capture capture = read_capture(root, layout, want_longest(options));  // read and checked whatever the mode
   if (n.mode == PoseNormalization::none) return {};
   const auto train = split_indices(capture.frames, capture.lists, "train", options.holdout_every);
   if (train.empty()) fail(capture.pose_file, "the training split is empty");
+  if (layout == CaptureLayout::llff && (n.mode == PoseNormalization::automatic || n.mode == PoseNormalization::bounds))
+    return llff_bounds_transform(capture.frames, train);
+  if (n.mode == PoseNormalization::bounds)
+    fail(capture.pose_file, "normalisation 'bounds' needs an LLFF capture's near/far bounds; this is a " +
+                                to_string(layout) + " capture (use auto, points or cameras)");
   try {
     return fit_scene_transform(stack_poses(capture.frames, train), capture.points, n);
   } catch (const std::invalid_argument& e) {
@@ -478,7 +614,9 @@ CaptureSplit load_capture_split(const fs::path& root, const std::string& split,
     CaptureSplit out;
     out.layout = layout;
     out.transform = transform;
-    out.views = load_blender_split(root, split, options.image);
+    BlenderOptions image = options.image;
+    if (options.longest_side > 0) image.width = image.height = options.longest_side;  // square renders
+    out.views = load_blender_split(root, split, image);
     BlenderSplit& s = out.views;
     s.camera_to_world = poses_to_field_frame(s.camera_to_world, transform);
     for (std::int64_t v = 0; v < s.camera_to_world.size(0); ++v) {
@@ -492,14 +630,24 @@ CaptureSplit load_capture_split(const fs::path& root, const std::string& split,
       s.cameras[v] = camera_from_blender(s.camera_to_world[v], s.camera_angle_x,
                                          ImageSize{s.width, s.height});
     }
+    out.forward_facing = is_forward_facing(s.camera_to_world);
     return out;
   }
-  const Capture capture = read_capture(root, layout);
+  const Capture capture = read_capture(root, layout, want_longest(options));
   std::vector<std::size_t> idx = split_indices(capture.frames, capture.lists, split, options.holdout_every);
   if (idx.empty()) fail(capture.pose_file, "the " + split + " split is empty");
   if (options.image.max_views > 0 && idx.size() > static_cast<std::size_t>(options.image.max_views))
     idx.resize(options.image.max_views);
-  return load_frames(capture, idx, transform, options);
+  CaptureSplit out = load_frames(capture, idx, transform, options);
+  if (layout == CaptureLayout::llff) {
+    out.near = std::numeric_limits<double>::infinity();
+    for (std::size_t i : idx) {
+      out.near = std::min(out.near, capture.frames[i].near * transform.scale);
+      out.far = std::max(out.far, capture.frames[i].far * transform.scale);
+    }
+  }
+  out.forward_facing = is_forward_facing(out.views.camera_to_world);
+  return out;
 }
 
 PerspectiveCamera camera_from_pixels(const torch::Tensor& c2w, const PixelCamera& c) {

@@ -24,7 +24,7 @@ struct Accumulated {
 // ray once its transmittance falls below early_stop_eps. No gradient. With `colour` false only
 // density is evaluated (the training pre-pass): rgb is then meaningless.
 Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
-                          const torch::Tensor& jitter, const NerfSamplerOptions& s,
+                          const torch::Tensor& view, const torch::Tensor& jitter, const NerfSamplerOptions& s,
                           const OccupancyGrid& grid, bool colour) {
   torch::NoGradGuard no_grad;
   const std::int64_t R = o.size(0);
@@ -45,6 +45,7 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
   bool first = true;
   while (active.size(0) > 0) {
     const auto oa = o.index_select(0, active), da = d.index_select(0, active);
+    const auto va = view.index_select(0, active);
     const PackedSamples samples =
         march_rays(oa, da, t_cur.index_select(0, active), t_far.index_select(0, active),
                    grid.occupied(), first && jitter.defined() ? jitter.index_select(0, active)
@@ -61,7 +62,7 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
           oa.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * da.index_select(0, ri);
       torch::Tensor sigma, rgb;
       if (colour) {
-        auto out = field.forward({pts, da.index_select(0, ri), samples.t_ends - samples.t_starts});
+        auto out = field.forward({pts, va.index_select(0, ri), samples.t_ends - samples.t_starts});
         sigma = out.density;
         rgb = out.color;
       } else {
@@ -87,13 +88,13 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
   return acc;
 }
 
-// Field evaluation + compositing of packed samples.
+// Field evaluation + compositing of packed samples; `view` (R, 3) the field's viewing directions.
 NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
-                       const PackedSamples& samples, const torch::Tensor& background) {
+                       const torch::Tensor& view, const PackedSamples& samples, const torch::Tensor& background) {
   const auto ri = samples.ray_indices;
   const auto dirs = d.index_select(0, ri);
   const auto pts = o.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * dirs;
-  const FieldOutput f = field.forward({pts, dirs, samples.t_ends - samples.t_starts});
+  const FieldOutput f = field.forward({pts, view.index_select(0, ri), samples.t_ends - samples.t_starts});
   const auto c = composite_packed(f.density, f.color, samples, background);
   NerfRenderResult out;
   out.rgb = c.rgb;
@@ -133,6 +134,7 @@ void validate(const NerfSamplerOptions& o) {
   MarchOptions m;
   m.aabb = o.aabb;
   validate(m);
+  validate(o.ndc);
 }
 
 NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
@@ -147,14 +149,20 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   std::optional<torch::NoGradGuard> no_grad;
   if (!training) no_grad.emplace();
   const std::int64_t R = origins.size(0);
-  const auto o = origins.to(torch::kFloat), d = directions.to(torch::kFloat);
+  torch::Tensor o = origins.to(torch::kFloat), d = directions.to(torch::kFloat);
+  const torch::Tensor view = d;  // the world direction, in NDC too
+  if (s.ndc.enabled) {
+    auto od = ndc_rays(o, d, s.ndc);
+    o = od[0];
+    d = od[1];
+  }
   const auto bg = background.to(torch::kFloat);
 
   if (s.type == SamplerType::occupancy) {
     if (!grid) throw std::invalid_argument("render_rays: the 'occupancy' sampler needs an OccupancyGrid");
     const torch::Tensor jitter = training ? torch::rand({R}, generator) : torch::Tensor();
     if (!training) {
-      Accumulated a = march_chunked(field, o, d, jitter, s, *grid, true);
+      Accumulated a = march_chunked(field, o, d, view, jitter, s, *grid, true);
       NerfRenderResult out;
       out.rgb = a.rgb + (1 - a.opacity).unsqueeze(1) * bg.view({1, 3});
       out.opacity = a.opacity;
@@ -165,7 +173,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
     torch::Tensor t_far = torch::full({R}, float(s.max_depth));
     std::int64_t extra = 0;
     if (s.train_early_stop && s.early_stop_eps > 0) {
-      Accumulated pre = march_chunked(field, o, d, jitter, s, *grid, false);
+      Accumulated pre = march_chunked(field, o, d, view, jitter, s, *grid, false);
       t_far = pre.t_stop;
       extra = pre.n;
     }
@@ -174,7 +182,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
     m.step_size = s.step_size;
     const PackedSamples samples = march_rays(o, d, torch::full({R}, float(s.min_depth)), t_far,
                                              grid->occupied(), jitter, m);
-    NerfRenderResult out = shade(field, o, d, samples, bg);
+    NerfRenderResult out = shade(field, o, d, view, samples, bg);
     out.n_density_samples = extra;
     return out;
   }
@@ -187,7 +195,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto t_far = torch::full({R, 1}, float(s.max_depth));
   const auto t_next = torch::cat({t.narrow(1, 1, S - 1), t_far}, 1);
   const PackedSamples coarse = pack_dense(t, t_next, t);
-  if (s.type == SamplerType::stratified) return shade(field, o, d, coarse, bg);
+  if (s.type == SamplerType::stratified) return shade(field, o, d, view, coarse, bg);
 
   // Hierarchical: coarse weights (no gradient) -> inverse-CDF samples -> union, sorted.
   torch::Tensor weights;
@@ -206,7 +214,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto mids = 0.5 * (all.narrow(1, 1, n - 1) + all.narrow(1, 0, n - 1));
   const auto starts = torch::cat({torch::full({R, 1}, float(s.min_depth)), mids}, 1);
   const auto ends = torch::cat({mids, torch::full({R, 1}, float(s.max_depth))}, 1);
-  NerfRenderResult out = shade(field, o, d, pack_dense(starts, ends, all), bg);
+  NerfRenderResult out = shade(field, o, d, view, pack_dense(starts, ends, all), bg);
   out.n_density_samples = coarse.size();
   return out;
 }

@@ -102,9 +102,10 @@ PoseNormalization parse_pose_normalization(const std::string& name) {
   if (name == "none") return PoseNormalization::none;
   if (name == "cameras") return PoseNormalization::cameras;
   if (name == "points") return PoseNormalization::points;
+  if (name == "bounds") return PoseNormalization::bounds;
   if (name == "auto") return PoseNormalization::automatic;
   throw std::invalid_argument("pose normalisation '" + name +
-                              "', expected one of none, cameras, points, auto");
+                              "', expected one of none, cameras, points, bounds, auto");
 }
 
 std::string to_string(PoseNormalization mode) {
@@ -112,6 +113,7 @@ std::string to_string(PoseNormalization mode) {
     case PoseNormalization::none: return "none";
     case PoseNormalization::cameras: return "cameras";
     case PoseNormalization::points: return "points";
+    case PoseNormalization::bounds: return "bounds";
     case PoseNormalization::automatic: return "auto";
   }
   return "auto";
@@ -141,6 +143,9 @@ SceneTransform fit_scene_transform(const torch::Tensor& camera_to_world, const t
   if (mode == PoseNormalization::automatic)
     mode = have_points ? PoseNormalization::points : PoseNormalization::cameras;
   if (mode == PoseNormalization::none) return SceneTransform{};
+  if (mode == PoseNormalization::bounds)
+    throw std::invalid_argument("fit_scene_transform: normalisation 'bounds' needs the near/far bounds of an "
+                                "LLFF capture (capture_scene_transform fits it); use 'cameras' or 'points'");
   if (mode == PoseNormalization::points) {
     if (!have_points)
       throw std::invalid_argument("fit_scene_transform: normalisation 'points' but the capture "

@@ -1,12 +1,14 @@
 #pragma once
 // PLY input and output for point clouds (positions, normals, colours) and triangle meshes.
 // Reading accepts ASCII and binary (little or big endian) files with float or double (or any
-// integer) properties; writing produces ASCII or binary little-endian files (float32 by
-// default), atomically. Other formats (PCD, XYZ, PWN, OFF, OBJ): point_io.h.
+// integer) properties and any further elements; writing produces ASCII or binary little-endian
+// files (float32 by default), atomically. Other formats (PCD, XYZ, PWN, PTS, OFF, OBJ): point_io.h.
 
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "vc3d/geometry/types.h"
 
@@ -25,17 +27,22 @@ struct PlyWriteOptions {
                          // MeshLab and CloudCompare expect); false stores double
 };
 
-/// Reads the vertices of a PLY file: x/y/z, and nx/ny/nz, red/green/blue and quality when present
-/// (colours are mapped from 8-bit to [0, 1]). Faces, if any, are ignored.
-/// The header is checked against the file size before any data is read, so a header that claims
-/// more data than the file holds (or a truncated file) fails without allocating what it claims.
+/// Reads the vertices of a PLY file: x/y/z, and nx/ny/nz (or normal_x/normal_y/normal_z),
+/// red/green/blue (or r/g/b, diffuse_red/...; 8- and 16-bit integers are mapped to [0, 1]) and
+/// quality when present. Every other element (faces, edges, a range scan's range_grid ...) and
+/// property is skipped, wherever it stands; header lines that are not PLY keywords (Blender 2.4x's
+/// "Created by ...") are skipped as comments and noted. Normals follow read_points' rule
+/// (point_io.h). The header is checked against the file size before any data is read, so a header
+/// that claims more data than the file holds (or a truncated file) fails without allocating what
+/// it claims.
 /// Throws std::runtime_error when the file cannot be opened, is not a PLY file, is truncated or
-/// lacks x/y/z; std::invalid_argument for a non-finite value, a zero normal, or missing normals
-/// when options.require_normals is set.
-PointCloud read_ply_points(const std::filesystem::path& path, const PlyReadOptions& options = {});
+/// lacks x/y/z; std::invalid_argument for a non-finite position, or missing normals when
+/// options.require_normals is set.
+PointCloud read_ply_points(const std::filesystem::path& path, const PlyReadOptions& options = {},
+                           std::vector<std::string>* notes = nullptr);
 
-/// Reads a triangle mesh (vertex x/y/z, nx/ny/nz when present, and face vertex_indices; polygons
-/// are fan-triangulated).
+/// Reads a triangle mesh (vertex x/y/z, nx/ny/nz when present, and face vertex_indices or
+/// vertex_index; polygons are fan-triangulated; other elements are skipped).
 /// Throws as read_ply_points, plus std::runtime_error when the file has no faces and
 /// std::invalid_argument when a face index is out of range.
 TriangleMesh read_ply_mesh(const std::filesystem::path& path);

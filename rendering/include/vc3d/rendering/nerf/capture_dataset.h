@@ -7,9 +7,15 @@
 //    as a fallback for fl_x (instant-ngp's files), transform_matrix camera-to-world in OpenGL
 //    camera axes (as Blender), file_path relative to <root>;
 //  - COLMAP: <root>/sparse/0/ or <root>/sparse/ holding cameras, images, points3D (.bin or .txt,
-//    colmap_model.h), images under <root>/images/ by the model's names.
+//    colmap_model.h), images under <root>/images/ by the model's names;
+//  - LLFF: <root>/poses_bounds.npy (the NeRF paper's real scenes), one row of 17 float64 per
+//    image in sorted file order: a 3x5 camera-to-world [R | t | (H, W, focal)] with LLFF's
+//    (down, right, back) camera axes, turned into OpenGL's as [col1, -col0, col2], then the
+//    view's near and far depth bounds. Images from <root>/images/ or <root>/images_N/ (N the
+//    downscale factor), the smallest folder whose photographs are at least the output size;
+//    H, W and focal are scaled to the image actually read.
 // Splits. nerfstudio: train_filenames / val_filenames / test_filenames when present; COLMAP:
-// the names in <root>/test_images.txt (one a line) are the test split; otherwise, for both,
+// the names in <root>/test_images.txt (one a line) are the test split; otherwise, for all three,
 // frames sorted by file name and every 8th (index 0, 8, 16, ...) is held out, the LLFF /
 // mip-NeRF 360 convention. "val" is the test split unless val_filenames says otherwise.
 //
@@ -39,13 +45,13 @@
 namespace vc3d::rendering::nerf {
 
 /// The three layouts, in the order detect_capture_layout tries them.
-enum class CaptureLayout { blender, nerfstudio, colmap };
+enum class CaptureLayout { blender, nerfstudio, llff, colmap };
 
-/// "blender", "nerfstudio" or "colmap".
+/// "blender", "nerfstudio", "llff" or "colmap".
 std::string to_string(CaptureLayout layout);
 
 /// The layout of `root`: transforms_train.json -> blender; transforms.json -> nerfstudio;
-/// sparse/0/ or sparse/ holding cameras.bin or cameras.txt -> colmap. Throws vc3d::InputError
+/// poses_bounds.npy -> llff; sparse/0/ or sparse/ holding cameras.bin or cameras.txt -> colmap. Throws vc3d::InputError
 /// naming `root` and every file looked for when none is there.
 CaptureLayout detect_capture_layout(const std::filesystem::path& root);
 
@@ -53,6 +59,9 @@ CaptureLayout detect_capture_layout(const std::filesystem::path& root);
 struct CaptureOptions {
   BlenderOptions image;  // output size (each view is resized to it; its aspect ratio must match
                          // the photograph's within 1%), background, max_views
+  int longest_side = 0;  // > 0: the output size instead of image.width x image.height: the
+                         // photographs' aspect ratio with this longest side (in pixels; Blender
+                         // renders are square: longest_side x longest_side)
   NormalizationOptions normalization;  // automatic: none for Blender; points when the COLMAP
                                        // model has points, else cameras
   std::optional<SceneTransform> transform;  // use this transform instead of fitting one (the
@@ -72,6 +81,9 @@ struct CaptureSplit {
                                         // removed), COLMAP's pixel frame
   SceneTransform transform;             // capture frame -> field frame (applied to the poses)
   CaptureLayout layout = CaptureLayout::blender;
+  double near = 0, far = 0;  // field units: LLFF's nearest near and farthest far bound of the
+                             // split's views (0 when the layout has no bounds)
+  bool forward_facing = false;  // the split's cameras look one way (is_forward_facing)
 };
 
 /// The transform load_capture_split applies to every split of `root` (options.transform when

@@ -8,7 +8,10 @@
 //   termination once the transmittance falls below early_stop_eps (in training, a density-only
 //   pass without gradient finds where each ray stops, then only the samples before it are
 //   evaluated with gradient).
-// Compositing: packed_compositing.h. Frames: world; distances along unit directions.
+// Compositing: packed_compositing.h. Frames: world; distances along unit directions. With
+// NerfSamplerOptions::ndc enabled (forward-facing captures, ndc_rays.h) the rays are first mapped
+// into NDC, where the field, the box and the depths [min_depth, max_depth] (then [0, 1]) live;
+// the field's viewing direction stays the world ray's.
 
 #include <array>
 #include <cstdint>
@@ -19,6 +22,7 @@
 
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/nerf/fields.h"
+#include "vc3d/rendering/nerf/ndc_rays.h"
 #include "vc3d/rendering/nerf/occupancy_grid.h"
 
 namespace vc3d::rendering::nerf {
@@ -42,6 +46,7 @@ struct NerfSamplerOptions {
   double early_stop_eps = 1e-4;     // occupancy: stop a ray when T < eps (0: never), in [0, 1)
   int chunk_samples = 16;           // occupancy: samples per ray per marching round, >= 1
   bool train_early_stop = true;     // occupancy: early termination in training too
+  NdcSpace ndc;                     // forward-facing captures: sample in NDC (off by default)
 };
 
 /// Throws std::invalid_argument naming the first bad field.
@@ -51,7 +56,8 @@ void validate(const NerfSamplerOptions& options);
 struct NerfRenderResult {
   torch::Tensor rgb;      // (R, 3), background composited
   torch::Tensor opacity;  // (R)
-  torch::Tensor depth;    // (R) expected distance, sum w_i t_i (background contributes 0)
+  torch::Tensor depth;    // (R) expected distance, sum w_i t_i (background contributes 0); in
+                          // NDC t in [0, 1] when the sampler's ndc is enabled
   std::int64_t n_samples = 0;          // samples evaluated with colour (with gradient in training)
   std::int64_t n_density_samples = 0;  // extra density-only evaluations (early-stop pass, coarse)
 };

@@ -28,10 +28,13 @@ enum class PoseNormalization {
   points,   // centre and scale from the capture's 3D points (COLMAP's points3D), robustly:
             // the per-axis [q, 1 - q] quantile box, its centre, and its largest half side
             // becomes NormalizationOptions::points_half_extent
-  automatic,  // "auto": points when the capture has 3D points, else cameras; none for Blender
+  bounds,   // LLFF's near/far bounds (NeRF's forward-facing convention): centre the mean camera
+            // centre, scale such that 0.75 x the nearest near bound becomes 1 (the NDC near plane)
+  automatic,  // "auto": bounds for LLFF captures, points when the capture has 3D points, else
+              // cameras; none for Blender
 };
 
-/// "none", "cameras", "points" or "auto". Throws std::invalid_argument listing them.
+/// "none", "cameras", "points", "bounds" or "auto". Throws std::invalid_argument listing them.
 PoseNormalization parse_pose_normalization(const std::string& name);
 /// The name parse_pose_normalization reads.
 std::string to_string(PoseNormalization mode);
