@@ -1,8 +1,9 @@
 # One recipe for real captures: a COLMAP, nerfstudio, instant-ngp or LLFF folder, no --set needed.
 # The image size keeps the photographs' aspect ratio (data.longest_side), the frame and scene
-# model are fitted from the capture (data.normalization, scene.model: NDC for forward-facing
-# LLFF captures, the box of the normalised COLMAP points or cameras otherwise), and training
-# stops at max_minutes. docs/nerf.md, "Captures".
+# model are fitted from the capture (data.normalization; scene.model: NDC for forward-facing
+# LLFF captures, a contracted unbounded space around the normalised foreground for other real
+# captures, the box for Blender renders), and training stops at max_minutes. docs/nerf.md,
+# "Captures".
 seed: 1
 
 training:
@@ -36,6 +37,7 @@ sampler:
   max_depth: 20.0
   aabb: [-1.5, -1.5, -1.5, 1.5, 1.5, 1.5]
   step_size: 0.01
+  cone_angle: 0.004  # unbounded model: steps grow as t / 250 beyond the foreground
   early_stop_eps: 0.0001
   chunk_samples: 32
   train_early_stop: True

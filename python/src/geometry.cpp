@@ -3,6 +3,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -133,17 +134,26 @@ Raises ValueError for fewer than 3 points, non-finite points or k out of [3, 200
       "read_points",
       [cloud_dict](const std::filesystem::path& path) {
         g::PointCloud c;
+        std::vector<std::string> notes;
         {
           py::gil_scoped_release release;
-          c = g::read_points(path);
+          c = g::read_points(path, {}, &notes);
         }
-        return cloud_dict(c);
+        py::dict d = cloud_dict(c);
+        if (!notes.empty()) {
+          py::list lines;
+          for (const std::string& n : notes) lines.append(n);
+          d["notes"] = lines;
+        }
+        return d;
       },
       py::arg("path"),
-      R"(Reads the points of a .ply, .pcd, .xyz, .pwn, .off or .obj file (by extension): a dict as
-read_ply returns. PCD points whose x, y and z are all NaN (invalid points of an organised scan)
-are left out. Raises RuntimeError for a file that cannot be read or is truncated, ValueError for
-non-finite values, zero normals or an unknown extension.)");
+      R"(Reads the points of a .ply, .pcd, .xyz, .pwn, .pts, .off or .obj file (by extension): a
+dict as read_ply returns, plus 'notes' (a list of sentences) when the reader decided something
+from the file: columns told apart by their values, points or normals left out (a NaN or zero
+normal is a missing one, docs/geometry.md), header lines skipped. PCD points whose x, y and z are
+all NaN (invalid points of an organised scan) are left out. Raises RuntimeError for a file that
+cannot be read or is truncated, ValueError for non-finite positions or an unknown extension.)");
 
   m.def(
       "read_mesh",

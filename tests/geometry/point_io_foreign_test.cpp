@@ -17,29 +17,16 @@
 namespace fs = std::filesystem;
 using namespace vc3d::geometry;
 using vc3d::testing::all_close;
+using test::contains;
+using test::message_of;
+using test::put;
+using test::write_file;
 
 namespace {
 
-void write_file(const fs::path& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
-template <typename T>
-void put(std::string& out, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out.append(b, sizeof(T));
-}
 
-template <typename F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
 
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 bool any_note_contains(const std::vector<std::string>& notes, const std::string& part) {
   for (const auto& n : notes)

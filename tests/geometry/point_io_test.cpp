@@ -19,6 +19,10 @@
 namespace fs = std::filesystem;
 using namespace vc3d::geometry;
 using vc3d::testing::all_close;
+using test::contains;
+using test::message_of;
+using test::put;
+using test::write_file;
 
 namespace {
 
@@ -28,14 +32,7 @@ constexpr double kFloatTol = 1e-7;
 
 PointCloud bunny() { return read_ply_points(fs::path(VC3D_DATA_DIR) / "bunny/bunny_3dvc_hw2_normals.ply"); }
 
-void write_file(const fs::path& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
-template <typename T>
-void put(std::string& out, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out.append(b, sizeof(T));
-}
 
 // A PCD as PCL's pcl::PointNormal writes it: x y z, padding, normal_x normal_y normal_z, curvature.
 std::string pcl_point_normal_pcd(const PointCloud& c, bool binary) {
@@ -62,16 +59,6 @@ std::string pcl_point_normal_pcd(const PointCloud& c, bool binary) {
   return out;
 }
 
-// The message of what `f` throws (empty when it does not throw).
-template <typename F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
 
 // The bunny's first three points with their normals: a small cloud for hand-edited files.
 PointCloud three_points() {
@@ -86,7 +73,6 @@ std::string regression_message(const std::string& name) {
   return message_of([&] { read_points(fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions" / name); });
 }
 
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 // A regular octahedron with outward (counter-clockwise) faces: every vertex normal is the
 // vertex's own direction by symmetry.

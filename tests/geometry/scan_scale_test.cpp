@@ -154,7 +154,7 @@ BOOST_AUTO_TEST_CASE(streamed_ply_refuses_bad_files_before_reading) {
     stream.read(1000);
     BOOST_FAIL("a NaN was read");
   } catch (const std::invalid_argument& e) {
-    BOOST_TEST(std::string(e.what()).find("vertex 7 ") != std::string::npos, e.what());
+    BOOST_TEST(std::string(e.what()).find("vertex row 7:") != std::string::npos, e.what());
   }
   BOOST_CHECK_THROW(reconstruct_file(dir / "nan.ply"), std::invalid_argument);
   fs::remove_all(dir);
@@ -162,10 +162,16 @@ BOOST_AUTO_TEST_CASE(streamed_ply_refuses_bad_files_before_reading) {
 
 BOOST_AUTO_TEST_CASE(fuzz_regression_list_property_in_vertex_element) {
   // Found by tests/fuzz (fuzz_ply): a misspelt element line leaves a list property on the vertex
-  // element, on which PCL's reader aborted the process. Now one error, before PCL sees the file.
+  // element, on which PCL's reader aborted the process. vc3d's own decoder reads lists anywhere:
+  // here the list's length runs past the end of the file, one "truncated" error.
   const fs::path file = fs::path(VC3D_SOURCE_DIR) / "tests/fuzz/regressions/ply_pcl_list_assert.ply";
   BOOST_REQUIRE(fs::exists(file));
-  BOOST_CHECK_THROW(read_ply_points(file), std::runtime_error);
+  try {
+    read_ply_points(file);
+    BOOST_ERROR("expected std::runtime_error");
+  } catch (const std::runtime_error& e) {
+    BOOST_TEST(std::string(e.what()).find("truncated") != std::string::npos, e.what());
+  }
   BOOST_CHECK_THROW(read_ply_mesh(file), std::runtime_error);
   BOOST_CHECK_THROW(PlyPointStream{file}, std::runtime_error);
 }

@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 
@@ -63,5 +65,31 @@ inline PointCloud sample_box(int n, const Eigen::Vector3d& lo, const Eigen::Vect
   }
   return cloud;
 }
+
+/// Writes `bytes` to `path` as they are (a hand-written file of a test).
+inline void write_file(const std::filesystem::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+/// Appends the bytes of `v` (little endian on the machines vc3d runs on) to `out`.
+template <typename T>
+void put(std::string& out, T v) {
+  char b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  out.append(b, sizeof(T));
+}
+
+/// The message of what `f` throws (empty when it does not throw).
+template <typename F>
+std::string message_of(F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+inline bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 }  // namespace vc3d::geometry::test

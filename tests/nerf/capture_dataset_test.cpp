@@ -10,6 +10,7 @@
 #include <boost/test/unit_test.hpp>
 #include <nlohmann/json.hpp>
 
+#include "capture_checks.h"
 #include "compare_tensor.h"
 #include "fixture.h"
 #include "vc3d/common/input_error.h"
@@ -283,23 +284,10 @@ struct BoxCapture {
 };
 
 rn::CaptureOptions options(int size, rn::PoseNormalization mode = rn::PoseNormalization::none) {
-  rn::CaptureOptions o;
-  o.image.width = o.image.height = size;
-  o.normalization.mode = mode;
-  return o;
+  return vc3d::testing::capture_options(size, mode);
 }
 
-// Asserts that `f` throws vc3d::InputError whose message contains every one of `parts`.
-template <typename F>
-void check_input_error(F&& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    BOOST_ERROR("no exception; expected one naming " << parts.front());
-  } catch (const vc3d::InputError& e) {
-    const std::string what = e.what();
-    for (const auto& p : parts) BOOST_TEST(what.find(p) != std::string::npos, "'" << what << "' names '" << p << "'");
-  }
-}
+using vc3d::testing::check_input_error;
 
 }  // namespace
 
@@ -473,7 +461,7 @@ BOOST_AUTO_TEST_CASE(scene_transform_fits_against_references) {
   BOOST_TEST(rn::to_string(rn::parse_pose_normalization("auto")) == "auto");
   BOOST_CHECK_EXCEPTION(rn::parse_pose_normalization("sphere"), std::invalid_argument,
                         [](const std::invalid_argument& e) {
-                          return std::string(e.what()).find("none, cameras, points, auto") != std::string::npos;
+                          return std::string(e.what()).find("none, cameras, points, bounds, auto") != std::string::npos;
                         });
 }
 

@@ -12,6 +12,7 @@
 #include <boost/test/unit_test.hpp>
 #include <nlohmann/json.hpp>
 
+#include "capture_checks.h"
 #include "compare_tensor.h"
 #include "fixture.h"
 #include "vc3d/common/input_error.h"
@@ -134,22 +135,10 @@ struct LlffBox {
 };
 
 rn::CaptureOptions options(int size, rn::PoseNormalization mode = rn::PoseNormalization::none) {
-  rn::CaptureOptions o;
-  o.image.width = o.image.height = size;
-  o.normalization.mode = mode;
-  return o;
+  return vc3d::testing::capture_options(size, mode);
 }
 
-template <typename F>
-void check_input_error(F&& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    BOOST_ERROR("no exception; expected one naming " << parts.front());
-  } catch (const vc3d::InputError& e) {
-    const std::string what = e.what();
-    for (const auto& p : parts) BOOST_TEST(what.find(p) != std::string::npos, "'" << what << "' names '" << p << "'");
-  }
-}
+using vc3d::testing::check_input_error;
 
 }  // namespace
 
@@ -298,8 +287,26 @@ BOOST_AUTO_TEST_CASE(ndc_rays_follow_nerfs_formula) {
 
 BOOST_AUTO_TEST_CASE(the_scene_model_is_chosen_from_the_cameras) {
   LlffBox box;
+  // Cameras around the scene in a real capture's layout: unbounded (contracted) space; the same
+  // cameras as Blender renders: the box.
   const rn::CaptureSplit orbit = rn::load_capture_split(box.llff, "train", options(16));
-  BOOST_TEST(rn::to_string(rn::choose_scene_model(rn::SceneModel::automatic, orbit)) == "box");
+  BOOST_TEST(rn::to_string(rn::choose_scene_model(rn::SceneModel::automatic, orbit)) == "unbounded");
+  const rn::CaptureSplit blender = rn::load_capture_split(box.blender, "train", options(16));
+  BOOST_TEST(rn::to_string(rn::choose_scene_model(rn::SceneModel::automatic, blender)) == "box");
+  {
+    rn::NerfSamplerOptions sampler;
+    sampler.type = rn::SamplerType::occupancy;
+    rn::FieldOptions field;
+    rn::OccupancyGridOptions grid;
+    rn::apply_scene_model(rn::SceneModel::unbounded, orbit, sampler, field, &grid);
+    BOOST_TEST(sampler.contract);
+    BOOST_TEST(sampler.max_depth >= 1000.0);
+    BOOST_TEST(sampler.cone_angle > 0.0);
+    BOOST_TEST((grid.aabb == std::array<double, 6>{-2, -2, -2, 2, 2, 2}));
+    BOOST_TEST((field.grid.aabb == grid.aabb));
+    rn::validate(sampler);
+    BOOST_CHECK_THROW(rn::apply_scene_model(rn::SceneModel::ndc, blender, sampler, field, &grid), std::invalid_argument);
+  }
   BOOST_TEST(rn::to_string(rn::parse_scene_model("ndc")) == "ndc");
   BOOST_CHECK_THROW(rn::parse_scene_model("sphere"), std::invalid_argument);
   // The shared fern (forward-facing, LLFF) when present: NDC, at the photographs' aspect ratio.

@@ -241,6 +241,65 @@ BOOST_AUTO_TEST_CASE(sdf_volume_needs_deltas) {
   BOOST_TEST(out.color.sizes() == torch::IntArrayRef({4, 3}));
 }
 
+// mip-NeRF 360's contraction in the L-infinity norm, written out per point: values, the
+// foreground kept, continuity across |x|_inf = 1, the far limit, and the inverse.
+BOOST_AUTO_TEST_CASE(contraction_values_continuity_and_inverse) {
+  torch::manual_seed(11);
+  const auto x = torch::randn({200, 3}, torch::kDouble) * 3;
+  const auto y = rn::contract_points(x);
+  for (std::int64_t i = 0; i < x.size(0); ++i) {
+    const double n = x[i].abs().max().item<double>();
+    const auto expect = n <= 1 ? x[i] : (2 - 1 / n) * x[i] / n;
+    BOOST_TEST(all_close(y[i].unsqueeze(0), expect.unsqueeze(0), 1e-15));
+  }
+  BOOST_TEST(y.abs().max().item<double>() < 2.0);
+  BOOST_TEST(all_close(rn::uncontract_points(y), x, 1e-12));
+  // Continuity: points just inside and just outside the foreground's face map together.
+  const auto inside = torch::tensor({{1.0 - 1e-9, 0.3, -0.2}}, torch::kDouble);
+  const auto outside = torch::tensor({{1.0 + 1e-9, 0.3, -0.2}}, torch::kDouble);
+  BOOST_TEST(all_close(rn::contract_points(inside), rn::contract_points(outside), 1e-8));
+  // Resolution falls as the inverse distance: |x| = 10 and 1000 are 0.099 apart in contracted space.
+  const auto far = rn::contract_points(torch::tensor({{10.0, 0.0, 0.0}, {1000.0, 0.0, 0.0}}, torch::kDouble));
+  BOOST_TEST(far[0][0].item<double>() == 1.9, boost::test_tools::tolerance(1e-12));
+  BOOST_TEST(far[1][0].item<double>() == 1.999, boost::test_tools::tolerance(1e-12));
+  BOOST_CHECK_THROW(rn::uncontract_points(torch::tensor({{2.0, 0.0, 0.0}}, torch::kDouble)), c10::Error);
+}
+
+// Marching unbounded space: no box clipping, steps max(step, cone_angle * t), and the occupancy
+// cell of each step looked up at its contracted midpoint.
+BOOST_AUTO_TEST_CASE(contracted_marching_grows_its_steps_and_reads_the_contracted_grid) {
+  const auto o = torch::tensor({{0.0f, 0.0f, 0.0f}});
+  const auto d = torch::tensor({{1.0f, 0.0f, 0.0f}});
+  rn::MarchOptions m;
+  m.aabb = {-2, -2, -2, 2, 2, 2};
+  m.step_size = 0.1;
+  m.contract = true;
+  m.cone_angle = 0.05;
+  const auto s = rn::march_rays(o, d, torch::tensor({0.0f}), torch::tensor({100.0f}), torch::Tensor(), torch::Tensor(), m);
+  // Reference: the same recurrence in double, a step at a time.
+  std::vector<double> starts;
+  for (double t = 0; t < 100;) {
+    starts.push_back(t);
+    t = std::min(t + std::max(0.1, 0.05 * t), 100.0);
+  }
+  BOOST_REQUIRE(s.size() == std::int64_t(starts.size()));
+  for (std::size_t k = 0; k < starts.size(); k += 7) BOOST_TEST(s.t_starts[std::int64_t(k)].item<double>() == starts[k], boost::test_tools::tolerance(1e-4));
+  BOOST_TEST(s.t_ends[s.size() - 1].item<double>() == 100.0);
+  // A grid (4^3 over [-2, 2]^3) with only the cell of contracted x in [1, 2) at y, z in [0, 1)
+  // occupied keeps exactly the steps whose midpoint lies beyond x = 1 (contracted x >= 1).
+  auto occ = torch::zeros({4, 4, 4}, torch::kBool);
+  occ[3][2][2] = true;
+  const auto kept = rn::march_rays(o + torch::tensor({{0.0f, 0.5f, 0.5f}}), d, torch::tensor({0.0f}), torch::tensor({100.0f}),
+                                   occ, torch::Tensor(), m);
+  const auto mid = 0.5 * (kept.t_starts + kept.t_ends);
+  BOOST_TEST(kept.size() > 0);
+  BOOST_TEST(mid.min().item<double>() >= 1.0);
+  std::int64_t beyond = 0;
+  for (std::size_t k = 0; k < starts.size(); ++k)
+    beyond += 0.5 * (starts[k] + (k + 1 < starts.size() ? starts[k + 1] : 100.0)) >= 1.0;
+  BOOST_TEST(kept.size() == beyond);
+}
+
 BOOST_AUTO_TEST_CASE(bad_options_are_rejected) {
   BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 4}), torch::zeros({2, 4}), 3, true), c10::Error);
   BOOST_CHECK_THROW(rn::sample_pdf(torch::zeros({2, 5}), torch::zeros({2, 4}), 0, true), std::invalid_argument);

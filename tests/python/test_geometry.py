@@ -73,6 +73,20 @@ def test_every_point_format_round_trips_at_float_precision(tmp_path, ext):
         vc3d.read_points(tmp_path / "c.las")
 
 
+def test_read_points_tells_colour_columns_and_reports_what_it_decided(tmp_path):
+    # Agisoft's and CloudCompare's x y z r g b (0-255): colours, never normals, with a note.
+    (tmp_path / "rgb.xyz").write_text("0 0 0 255 0 0\n1 0 0 0 128 0\n0 1 0 0 0 255\n")
+    cloud = vc3d.read_points(tmp_path / "rgb.xyz")
+    assert "normals" not in cloud
+    np.testing.assert_allclose(cloud["colors"][1], [0, 128 / 255, 0])
+    assert any("x y z r g b" in n for n in cloud["notes"])
+    # Leica's PTS: a count line, then x y z intensity r g b.
+    (tmp_path / "scan.pts").write_text("2\n0 0 0 -5 255 0 0\n1 0 0 7 0 0 255\n")
+    scan = vc3d.read_points(tmp_path / "scan.pts")
+    np.testing.assert_allclose(scan["quality"], [-5, 7])
+    np.testing.assert_allclose(scan["colors"][1], [0, 0, 1])
+
+
 def _write_points_only(tmp_path, points):
     path = tmp_path / "points_only.ply"
     vc3d.write_ply(path, torch.from_numpy(points))  # torch tensors convert too

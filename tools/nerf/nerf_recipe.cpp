@@ -79,6 +79,7 @@ NerfRecipe read_recipe(Config& c) {
     s.early_stop_eps = c.get<double>("sampler.early_stop_eps", s.early_stop_eps);
     s.chunk_samples = c.get<int>("sampler.chunk_samples", s.chunk_samples);
     s.train_early_stop = c.get<bool>("sampler.train_early_stop", s.train_early_stop);
+    s.cone_angle = c.get<double>("sampler.cone_angle", s.cone_angle);
     rn::OccupancyGridOptions o;
     o.aabb = s.aabb;
     o.step_size = s.step_size;

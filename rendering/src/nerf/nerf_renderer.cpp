@@ -20,6 +20,21 @@ struct Accumulated {
   std::int64_t n = 0;
 };
 
+// The marching options of the occupancy sampler.
+MarchOptions march_options(const NerfSamplerOptions& s) {
+  MarchOptions m;
+  m.aabb = s.aabb;
+  m.step_size = s.step_size;
+  m.contract = s.contract;
+  m.cone_angle = s.cone_angle;
+  return m;
+}
+
+// Where the field is evaluated: the points themselves, or their contraction (unbounded scenes).
+torch::Tensor model_positions(const torch::Tensor& points, const NerfSamplerOptions& s) {
+  return s.contract ? contract_points(points) : points;
+}
+
 // Marches the rays in rounds of chunk_samples per ray, compositing as it goes, and stops each
 // ray once its transmittance falls below early_stop_eps. No gradient. With `colour` false only
 // density is evaluated (the training pre-pass): rgb is then meaningless.
@@ -37,9 +52,7 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
   torch::Tensor t_cur = torch::full({R}, float(s.min_depth));
   const torch::Tensor t_far = torch::full({R}, float(s.max_depth));
   torch::Tensor active = torch::arange(R, torch::kLong);
-  MarchOptions m;
-  m.aabb = s.aabb;
-  m.step_size = s.step_size;
+  MarchOptions m = march_options(s);
   m.max_samples_per_ray = s.chunk_samples;
   const double log_eps = s.early_stop_eps > 0 ? -std::log(s.early_stop_eps) : 1e30;
   bool first = true;
@@ -58,8 +71,8 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
     torch::Tensor od_a = od.index_select(0, active);
     if (M > 0) {
       const auto ri = samples.ray_indices;
-      const auto pts =
-          oa.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * da.index_select(0, ri);
+      const auto pts = model_positions(
+          oa.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * da.index_select(0, ri), s);
       torch::Tensor sigma, rgb;
       if (colour) {
         auto out = field.forward({pts, va.index_select(0, ri), samples.t_ends - samples.t_starts});
@@ -90,10 +103,11 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
 
 // Field evaluation + compositing of packed samples; `view` (R, 3) the field's viewing directions.
 NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch::Tensor& d,
-                       const torch::Tensor& view, const PackedSamples& samples, const torch::Tensor& background) {
+                       const torch::Tensor& view, const PackedSamples& samples, const torch::Tensor& background,
+                       const NerfSamplerOptions& s) {
   const auto ri = samples.ray_indices;
   const auto dirs = d.index_select(0, ri);
-  const auto pts = o.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * dirs;
+  const auto pts = model_positions(o.index_select(0, ri) + sample_positions(samples).unsqueeze(1) * dirs, s);
   const FieldOutput f = field.forward({pts, view.index_select(0, ri), samples.t_ends - samples.t_starts});
   const auto c = composite_packed(f.density, f.color, samples, background);
   NerfRenderResult out;
@@ -131,10 +145,16 @@ void validate(const NerfSamplerOptions& o) {
   common::require(o.early_stop_eps >= 0 && o.early_stop_eps < 1, "NerfSamplerOptions.early_stop_eps", o.early_stop_eps,
           "in [0, 1)");
   common::require(o.chunk_samples >= 1, "NerfSamplerOptions.chunk_samples", o.chunk_samples, ">= 1");
-  MarchOptions m;
-  m.aabb = o.aabb;
-  validate(m);
+  validate(march_options(o));
   validate(o.ndc);
+  if (o.contract) {
+    if (o.type != SamplerType::occupancy)
+      throw std::invalid_argument("NerfSamplerOptions.contract: only the occupancy sampler marches contracted space");
+    if (o.ndc.enabled) throw std::invalid_argument("NerfSamplerOptions: contract and ndc are exclusive scene models");
+    for (int a = 0; a < 3; ++a)
+      common::require(o.aabb[a] == -2.0 && o.aabb[a + 3] == 2.0, "NerfSamplerOptions.aabb (contract) axis " +
+                      std::to_string(a), o.aabb[a + 3], "the contracted cube [-2, 2]");
+  }
 }
 
 NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
@@ -177,12 +197,10 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
       t_far = pre.t_stop;
       extra = pre.n;
     }
-    MarchOptions m;
-    m.aabb = s.aabb;
-    m.step_size = s.step_size;
+    const MarchOptions m = march_options(s);
     const PackedSamples samples = march_rays(o, d, torch::full({R}, float(s.min_depth)), t_far,
                                              grid->occupied(), jitter, m);
-    NerfRenderResult out = shade(field, o, d, view, samples, bg);
+    NerfRenderResult out = shade(field, o, d, view, samples, bg, s);
     out.n_density_samples = extra;
     return out;
   }
@@ -195,7 +213,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto t_far = torch::full({R, 1}, float(s.max_depth));
   const auto t_next = torch::cat({t.narrow(1, 1, S - 1), t_far}, 1);
   const PackedSamples coarse = pack_dense(t, t_next, t);
-  if (s.type == SamplerType::stratified) return shade(field, o, d, view, coarse, bg);
+  if (s.type == SamplerType::stratified) return shade(field, o, d, view, coarse, bg, s);
 
   // Hierarchical: coarse weights (no gradient) -> inverse-CDF samples -> union, sorted.
   torch::Tensor weights;
@@ -214,7 +232,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
   const auto mids = 0.5 * (all.narrow(1, 1, n - 1) + all.narrow(1, 0, n - 1));
   const auto starts = torch::cat({torch::full({R, 1}, float(s.min_depth)), mids}, 1);
   const auto ends = torch::cat({mids, torch::full({R, 1}, float(s.max_depth))}, 1);
-  NerfRenderResult out = shade(field, o, d, view, pack_dense(starts, ends, all), bg);
+  NerfRenderResult out = shade(field, o, d, view, pack_dense(starts, ends, all), bg, s);
   out.n_density_samples = coarse.size();
   return out;
 }

@@ -37,30 +37,43 @@ struct Marcher {
   double box[6];
   double step;
   int max_samples;
+  bool contract = false;
+  double cone = 0.0;
+
+  // The contracted point (contract_points, L-infinity) of p.
+  static void contracted(double* p) {
+    const double n = std::max({std::abs(p[0]), std::abs(p[1]), std::abs(p[2])});
+    if (n <= 1.0) return;
+    const double k = (2.0 - 1.0 / n) / n;
+    for (int a = 0; a < 3; ++a) p[a] *= k;
+  }
 
   // Visits the kept steps of ray r: emit(t_start, t_end). Returns where marching stopped.
   template <typename Emit>
   float march(std::int64_t r, Emit&& emit) const {
     const float* orr = o + 3 * r;
     const float* dr = d + 3 * r;
-    double t0, t1;
-    intersect_box(orr, dr, box, t0, t1);
-    t0 = std::max(t0, double(tmin[r]));
-    t1 = std::min(t1, double(tmax[r]));
+    double t0 = double(tmin[r]), t1 = double(tmax[r]);
+    if (!contract) {
+      intersect_box(orr, dr, box, t0, t1);
+      t0 = std::max(t0, double(tmin[r]));
+      t1 = std::min(t1, double(tmax[r]));
+    }
     if (!(t0 < t1)) return tmax[r];
     double t = t0 + (jitter ? double(jitter[r]) : 0.0) * step;
     int kept = 0;
     const double scale[3] = {grid / (box[3] - box[0]), grid / (box[4] - box[1]),
                              grid / (box[5] - box[2])};
     while (t < t1) {
-      const double te = std::min(t + step, t1);
+      const double dt = cone > 0 ? std::max(step, cone * t) : step;
+      const double te = std::min(t + dt, t1);
       if (occ) {
         const double tm = 0.5 * (t + te);
+        double p[3] = {orr[0] + tm * dr[0], orr[1] + tm * dr[1], orr[2] + tm * dr[2]};
+        if (contract) contracted(p);
         std::int64_t c[3];
-        for (int a = 0; a < 3; ++a) {
-          const double p = orr[a] + tm * dr[a];
-          c[a] = std::min<std::int64_t>(grid - 1, std::max<std::int64_t>(0, std::int64_t(std::floor((p - box[a]) * scale[a]))));
-        }
+        for (int a = 0; a < 3; ++a)
+          c[a] = std::min<std::int64_t>(grid - 1, std::max<std::int64_t>(0, std::int64_t(std::floor((p[a] - box[a]) * scale[a]))));
         if (!occ[(c[0] * grid + c[1]) * grid + c[2]]) {
           t = te;
           continue;
@@ -83,6 +96,26 @@ void validate(const MarchOptions& o) {
   common::require(o.step_size > 0, "MarchOptions.step_size", o.step_size, "> 0");
   common::require(o.max_samples_per_ray >= 0, "MarchOptions.max_samples_per_ray",
                   o.max_samples_per_ray, ">= 0");
+  common::require(o.cone_angle >= 0 && std::isfinite(o.cone_angle), "MarchOptions.cone_angle", o.cone_angle, ">= 0");
+}
+
+torch::Tensor contract_points(const torch::Tensor& points) {
+  TORCH_CHECK(points.dim() >= 1 && points.size(-1) == 3 && points.is_floating_point(),
+              "contract_points: points must be floating (..., 3), got ", points.sizes());
+  const auto n = points.abs().amax(-1, true);
+  const auto outside = n > 1;
+  const auto safe = torch::where(outside, n, torch::ones_like(n));
+  return torch::where(outside, (2 - 1 / safe) * points / safe, points);
+}
+
+torch::Tensor uncontract_points(const torch::Tensor& points) {
+  TORCH_CHECK(points.dim() >= 1 && points.size(-1) == 3 && points.is_floating_point(),
+              "uncontract_points: points must be floating (..., 3), got ", points.sizes());
+  const auto m = points.abs().amax(-1, true);
+  TORCH_CHECK((m < 2).all().item<bool>(), "uncontract_points: points must lie inside (-2, 2)^3");
+  const auto outside = m > 1;
+  const auto safe = torch::where(outside, m, torch::ones_like(m));
+  return torch::where(outside, points / (safe * (2 - safe)), points);
 }
 
 PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& directions,
@@ -121,6 +154,8 @@ PackedSamples march_rays(const torch::Tensor& origins, const torch::Tensor& dire
   for (int i = 0; i < 6; ++i) m.box[i] = options.aabb[i];
   m.step = options.step_size;
   m.max_samples = options.max_samples_per_ray;
+  m.contract = options.contract;
+  m.cone = options.cone_angle;
 
   auto counts = torch::zeros({R + 1}, torch::kLong);
   auto* cnt = counts.data_ptr<std::int64_t>();

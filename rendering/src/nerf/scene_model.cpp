@@ -1,19 +1,21 @@
 #include "vc3d/rendering/nerf/scene_model.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace vc3d::rendering::nerf {
 
 SceneModel parse_scene_model(const std::string& name) {
-  for (SceneModel m : {SceneModel::box, SceneModel::ndc, SceneModel::automatic})
+  for (SceneModel m : {SceneModel::box, SceneModel::ndc, SceneModel::unbounded, SceneModel::automatic})
     if (name == to_string(m)) return m;
-  throw std::invalid_argument("scene model '" + name + "', expected box, ndc or auto");
+  throw std::invalid_argument("scene model '" + name + "', expected box, ndc, unbounded or auto");
 }
 
 std::string to_string(SceneModel model) {
   switch (model) {
     case SceneModel::box: return "box";
     case SceneModel::ndc: return "ndc";
+    case SceneModel::unbounded: return "unbounded";
     case SceneModel::automatic: return "auto";
   }
   return "auto";
@@ -21,7 +23,8 @@ std::string to_string(SceneModel model) {
 
 SceneModel choose_scene_model(SceneModel requested, const CaptureSplit& train) {
   if (requested != SceneModel::automatic) return requested;
-  return train.forward_facing && train.near > 0 ? SceneModel::ndc : SceneModel::box;
+  if (train.forward_facing && train.near > 0) return SceneModel::ndc;
+  return train.layout == CaptureLayout::blender ? SceneModel::box : SceneModel::unbounded;
 }
 
 void apply_scene_model(SceneModel model, const CaptureSplit& train, NerfSamplerOptions& sampler,
@@ -29,6 +32,16 @@ void apply_scene_model(SceneModel model, const CaptureSplit& train, NerfSamplerO
   if (model == SceneModel::automatic)
     throw std::invalid_argument("apply_scene_model: resolve 'auto' first (choose_scene_model)");
   if (model == SceneModel::box) return;
+  if (model == SceneModel::unbounded) {
+    const std::array<double, 6> cube = {-2.0, -2.0, -2.0, 2.0, 2.0, 2.0};
+    sampler.contract = true;
+    sampler.cone_angle = std::max(sampler.cone_angle, 1.0 / 256);
+    sampler.max_depth = std::max(sampler.max_depth, 1000.0);
+    sampler.aabb = cube;
+    field.grid.aabb = cube;
+    if (grid) grid->aabb = cube;
+    return;
+  }
   if (!(train.near > 0))
     throw std::invalid_argument("apply_scene_model: the ndc scene model needs the capture's near bound "
                                 "(LLFF's poses_bounds.npy); this " + to_string(train.layout) +

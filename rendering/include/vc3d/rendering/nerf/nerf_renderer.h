@@ -11,7 +11,9 @@
 // Compositing: packed_compositing.h. Frames: world; distances along unit directions. With
 // NerfSamplerOptions::ndc enabled (forward-facing captures, ndc_rays.h) the rays are first mapped
 // into NDC, where the field, the box and the depths [min_depth, max_depth] (then [0, 1]) live;
-// the field's viewing direction stays the world ray's.
+// the field's viewing direction stays the world ray's. With NerfSamplerOptions::contract
+// (unbounded scenes) the occupancy sampler marches all of space and evaluates the field at the
+// contracted sample positions.
 
 #include <array>
 #include <cstdint>
@@ -47,6 +49,12 @@ struct NerfSamplerOptions {
   int chunk_samples = 16;           // occupancy: samples per ray per marching round, >= 1
   bool train_early_stop = true;     // occupancy: early termination in training too
   NdcSpace ndc;                     // forward-facing captures: sample in NDC (off by default)
+  // occupancy, unbounded scenes: the field and the grid live in contracted space
+  // (contract_points, ray_marching.h: the foreground |x|_inf <= 1 kept, the rest of space in
+  // [-2, 2]^3, so aabb must be that cube), rays marched to max_depth unclipped, steps
+  // max(step_size, cone_angle * t).
+  bool contract = false;
+  double cone_angle = 0.0;          // >= 0
 };
 
 /// Throws std::invalid_argument naming the first bad field.

@@ -31,13 +31,27 @@ struct MarchOptions {
   std::array<double, 6> aabb = {-1.5, -1.5, -1.5, 1.5, 1.5, 1.5};  // scene box, min xyz, max xyz
   double step_size = 0.01;      // interval length (scene units), > 0
   int max_samples_per_ray = 0;  // stop a ray after this many kept samples (0: no limit)
+  // Unbounded scenes: rays are not clipped to the box; the occupancy cell of a step is looked up
+  // at the contracted midpoint (contract_points), so `aabb` must hold the contracted space
+  // [-2, 2]^3; steps grow with the distance, max(step_size, cone_angle * t) (instant-ngp's).
+  bool contract = false;
+  double cone_angle = 0.0;      // >= 0; 0: fixed steps
 };
+
+/// mip-NeRF 360's contraction (Barron et al. 2022, eq. 10) in the L-infinity norm (nerfacto's,
+/// which fills a cube rather than a ball): points (..., 3) with |x|_inf <= 1 (the foreground)
+/// are kept, the others map to (2 - 1 / |x|_inf) x / |x|_inf, inside [-2, 2]^3; continuous,
+/// and its resolution falls as the inverse distance. Any floating dtype.
+torch::Tensor contract_points(const torch::Tensor& points);
+/// Its inverse on [-2, 2]^3 (|y|_inf < 2): y for |y|_inf <= 1, y / (|y|_inf (2 - |y|_inf)) otherwise.
+torch::Tensor uncontract_points(const torch::Tensor& points);
 
 /// Throws std::invalid_argument naming the first bad field.
 void validate(const MarchOptions& options);
 
 /// Marches R rays (origins (R, 3), unit directions (R, 3), float32, CPU) from t_min (R) to
-/// t_max (R), clipped to the box, in steps of step_size starting at t_min + jitter * step_size
+/// t_max (R), clipped to the box (unless options.contract), in steps of step_size (growing as
+/// cone_angle * t when that is larger) starting at t_min + jitter * step_size
 /// (jitter (R) in [0, 1), or undefined for 0). A step is kept when its midpoint's cell in
 /// `occupied` (G, G, G) bool, indexed [x][y][z] over the box) is set; `occupied` undefined keeps
 /// every step. Runs in two OpenMP passes (count, fill).
