@@ -216,7 +216,7 @@ double decode_binary(const char* p, const PlyScalar& type, bool big_endian) {
 // is bounds-checked and fails naming the element and row it was in.
 class PlyBody {
  public:
-  PlyBody(const fs::path& path, const PlyHeader& header) : path_(path), header_(header) {
+  PlyBody(const fs::path& path, const PlyHeader& header) : path_(path) {
     std::ifstream in(path, std::ios::binary);
     in.seekg(std::streamoff(header.header_bytes));
     const std::uint64_t bytes = fs::file_size(path) - header.header_bytes;
@@ -297,7 +297,6 @@ class PlyBody {
 
  private:
   fs::path path_;
-  const PlyHeader& header_;
   std::vector<char> data_;
   std::size_t pos_ = 0, end_ = 0;
   bool ascii_ = true, big_endian_ = false;
