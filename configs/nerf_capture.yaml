@@ -2,12 +2,14 @@
 # The image size keeps the photographs' aspect ratio (data.longest_side), the frame and scene
 # model are fitted from the capture (data.normalization; scene.model: NDC for forward-facing
 # LLFF captures, a contracted unbounded space around the normalised foreground for other real
-# captures, the box for Blender renders), and training stops at max_minutes. docs/nerf.md,
-# "Captures".
+# captures, the box for Blender renders), a colour map per photograph absorbs exposure and
+# white balance changes, and training stops at max_minutes. docs/nerf.md, "Captures".
 seed: 1
 
 training:
-  batch_size: 2048
+  batch_size: 2048        # rays of the first step; then the sample budget sets them
+  samples_per_step: 131072  # rays adapt so that a step evaluates about 2^17 samples
+  appearance: auto        # a colour map per photograph (exposure, white balance); off for Blender
   lr: 0.01
   lr_schedule: exponential
   lr_final_factor: 0.1

@@ -32,6 +32,8 @@ vc3d_add_library(rendering
     src/nerf/npy_matrix.cpp
     src/nerf/ndc_rays.cpp
     src/nerf/scene_model.cpp
+    src/nerf/appearance.cpp
+    src/nerf/camera_paths.cpp
     src/nerf/colmap_model.cpp
     src/nerf/scene_transform.cpp
     src/nerf/trainer.cpp

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/serialize.h>
 
 #include "nerf_recipe.h"
@@ -51,6 +52,61 @@ Render render_views(rn::RadianceField& field, const NerfRecipe& r, const rn::Ner
   return out;
 }
 
+// Per-image exposure (a gain 2^u, u uniform in [-0.5, 0.5]) and white balance (each channel
+// times 1 + w, w uniform in [-0.08, 0.08]) applied to every image of `images` (V, H, W, 3),
+// seeded: what a phone's automatic exposure does between frames.
+torch::Tensor vary_exposure(const torch::Tensor& images, std::uint64_t seed) {
+  auto gen = at::detail::createCPUGenerator(seed);
+  const std::int64_t V = images.size(0);
+  const auto exposure = torch::pow(2.0, torch::rand({V, 1}, gen) - 0.5);
+  const auto balance = 1 + 0.16 * (torch::rand({V, 3}, gen) - 0.5);
+  return (images * (exposure * balance).view({V, 1, 1, 3})).clamp(0, 1);
+}
+
+// The appearance experiment: the fast recipe trained for `minutes` on images of varying
+// exposure with appearance off and affine, scored on test views of varying exposure by
+// score_view (the mean map; the right halves after a map fitted on the left halves).
+nlohmann::json appearance_experiment(const NerfRecipe& base, const rn::BlenderSplit& train,
+                                     const rn::BlenderSplit& test, int n_views, double minutes) {
+  const auto images = vary_exposure(train.images, 7), photos = vary_exposure(test.images, 8);
+  auto [o, d] = rn::split_rays(train);
+  const std::int64_t V = train.images.size(0), per_view = train.images[0].numel() / 3;
+  const auto index = torch::arange(V, torch::kLong).repeat_interleave(per_view);
+  nlohmann::json out = {{"minutes", minutes},
+                        {"test_views", n_views},
+                        {"changes", "exposure 2^u, u in [-0.5, 0.5]; white balance 1 + w per channel, "
+                                    "w in [-0.08, 0.08]; train and test views alike, seeded"}};
+  for (const auto model : {rn::AppearanceModel::off, rn::AppearanceModel::affine}) {
+    NerfRecipe r = base;
+    r.train.appearance = model;
+    torch::manual_seed(r.seed);
+    rn::NerfTrainer trainer(rn::make_field(r.field), r.sampler, r.occupancy, r.train, images.reshape({-1, 3}), o, d,
+                            vc3d::tools::nerf::background_tensor(r), index);
+    while (trainer.elapsed_seconds() < 60 * minutes && trainer.steps_done() < r.train.max_steps) trainer.step();
+    const torch::Tensor map =
+        trainer.appearance().defined() ? rn::mean_appearance(trainer.appearance().detach()) : torch::Tensor();
+    rn::AppearanceScores mean;
+    for (int v = 0; v < n_views; ++v) {
+      const auto raw = rn::render_image(trainer.field(), test.cameras[v], r.sampler, trainer.grid(),
+                                        vc3d::tools::nerf::background_tensor(r), r.loop.render_chunk).rgb;
+      const auto s = rn::score_view(raw, photos[v], map);
+      mean.psnr += s.psnr / n_views;
+      mean.ssim += s.ssim / n_views;
+      mean.psnr_no_map += s.psnr_no_map / n_views;
+      mean.psnr_right_half += s.psnr_right_half / n_views;
+      mean.psnr_right_half_fit_left += s.psnr_right_half_fit_left / n_views;
+    }
+    out[rn::to_string(model)] = {{"steps", trainer.steps_done()},
+                                 {"train_seconds", trainer.elapsed_seconds()},
+                                 {"test_psnr", mean.psnr},
+                                 {"test_ssim", mean.ssim},
+                                 {"test_psnr_no_map", mean.psnr_no_map},
+                                 {"test_psnr_right_half", mean.psnr_right_half},
+                                 {"test_psnr_right_half_fit_left", mean.psnr_right_half_fit_left}};
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -63,6 +119,10 @@ int main(int argc, char** argv) {
   app.add_option("--train-steps", train_steps, "Timed training steps per field");
   app.add_option("--speed-views", speed_views, "Test views rendered for render speed");
   app.add_option("--threads", threads, "Threads (0: all cores)");
+  double appearance_minutes = 0;
+  app.add_option("--appearance-minutes", appearance_minutes,
+                 "Train the fast recipe this long with appearance off and affine on images of varying exposure (0: skip)")
+      ->check(CLI::Range(0.0, 600.0));
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     const int n_threads = vc3d::tools::configure_threads(threads);
     nlohmann::json out = {{"threads", n_threads}, {"image_size", {128, 128}}};
@@ -160,6 +220,9 @@ int main(int argc, char** argv) {
       }
       out["psnr_against_time"] = curve;
     }
+    if (appearance_minutes > 0)
+      out["appearance"] = appearance_experiment(fast, train, test, std::min<int>(eval_views, test.images.size(0)),
+                                                appearance_minutes);
     std::cout << out.dump(2) << std::endl;
     return 0;
   });

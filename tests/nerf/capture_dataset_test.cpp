@@ -3,6 +3,7 @@
 // model, undistortion against hand-computed distorted points, normalisation, and the errors.
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <map>
 #include <random>
@@ -16,6 +17,7 @@
 #include "vc3d/common/input_error.h"
 #include "vc3d/rendering/image_io.h"
 #include "vc3d/rendering/nerf/capture_dataset.h"
+#include "vc3d/rendering/nerf/scene_model.h"
 #include "vc3d/rendering/rays.h"
 
 namespace rn = vc3d::rendering::nerf;
@@ -815,6 +817,62 @@ BOOST_AUTO_TEST_CASE(lego_exports_give_the_blender_rays) {
       }
     }
   }
+}
+
+BOOST_AUTO_TEST_CASE(instant_ngp_scale_and_offset_make_its_unit_cube_the_foreground) {
+  // instant-ngp's nerf_loader: p_ngp = scale * (p_y, p_z, p_x) + offset, the scene of interest
+  // [0, 1]^3. vc3d's field frame must map that cube to [-1, 1]^3: x_field = 2 (p_ngp - 0.5) with
+  // the axes back in the capture's order.
+  BoxCapture box;
+  const auto views = box.views();
+  export_nerfstudio(box.dir.path / "ngp", views, box.angle(), 16, 16);
+  const fs::path json = box.dir.path / "ngp" / "transforms.json";
+  const auto edit = [&](const std::function<void(nlohmann::json&)>& change) {
+    std::ifstream in(json);
+    auto doc = nlohmann::json::parse(in);
+    in.close();
+    change(doc);
+    std::ofstream(json) << std::setprecision(17) << doc.dump(1);
+  };
+  const double s = 0.5;
+  const std::array<double, 3> off{0.2, 0.4, 0.6};
+  edit([&](nlohmann::json& d) {
+    d["aabb_scale"] = 4;
+    d["scale"] = s;
+    d["offset"] = off;
+  });
+  const auto split = rn::load_capture_split(box.dir.path / "ngp", "train", options(16, rn::PoseNormalization::automatic));
+  BOOST_TEST(split.aabb_scale == 4.0);
+  const auto raw = rn::load_capture_split(box.dir.path / "ngp", "train", options(16));  // capture frame
+  for (std::int64_t v = 0; v < split.views.camera_to_world.size(0); ++v) {
+    const auto p = raw.views.camera_to_world[v].narrow(0, 0, 3).select(1, 3).to(torch::kDouble);
+    const double x = p[0].item<double>(), y = p[1].item<double>(), z = p[2].item<double>();
+    const std::array<double, 3> ngp{s * y + off[0], s * z + off[1], s * x + off[2]};
+    const std::array<double, 3> expected{2 * (ngp[2] - 0.5), 2 * (ngp[0] - 0.5), 2 * (ngp[1] - 0.5)};
+    const auto got = split.views.camera_to_world[v].narrow(0, 0, 3).select(1, 3);
+    for (int a = 0; a < 3; ++a) BOOST_TEST(got[a].item<double>() == expected[a], boost::test_tools::tolerance(1e-5));
+  }
+  // aabb_scale alone: instant-ngp's defaults, scale 0.33 and offset 0.5: centred at the origin.
+  edit([&](nlohmann::json& d) {
+    d.erase("scale");
+    d.erase("offset");
+    d["aabb_scale"] = 1;
+  });
+  const auto t = rn::capture_scene_transform(box.dir.path / "ngp", options(16, rn::PoseNormalization::automatic));
+  BOOST_TEST(t.scale == 0.66, boost::test_tools::tolerance(1e-12));
+  BOOST_TEST(t.centre[0] == 0.0);
+  const auto one = rn::load_capture_split(box.dir.path / "ngp", "train", options(16, rn::PoseNormalization::automatic));
+  BOOST_TEST((rn::choose_scene_model(rn::SceneModel::automatic, one) == rn::SceneModel::box));
+  // Bad values are refused naming the key.
+  edit([&](nlohmann::json& d) { d["aabb_scale"] = 0; });
+  check_input_error([&] { rn::capture_scene_transform(box.dir.path / "ngp", options(16, rn::PoseNormalization::automatic)); },
+                    {"transforms.json", "aabb_scale"});
+  edit([&](nlohmann::json& d) {
+    d["aabb_scale"] = 2;
+    d["offset"] = {0.5, 0.5};
+  });
+  check_input_error([&] { rn::capture_scene_transform(box.dir.path / "ngp", options(16, rn::PoseNormalization::automatic)); },
+                    {"transforms.json", "offset"});
 }
 
 BOOST_AUTO_TEST_SUITE_END()

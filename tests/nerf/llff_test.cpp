@@ -281,8 +281,12 @@ BOOST_AUTO_TEST_CASE(ndc_rays_follow_nerfs_formula) {
     BOOST_TEST_CONTEXT("s = " << s) {
       BOOST_TEST(all_close((nd[0][0] + t_ndc * nd[1][0]).unsqueeze(0), p_ndc.unsqueeze(0), 1e-9));
       BOOST_TEST((t_ndc >= 0 && t_ndc < 1));
+      // ndc_to_world inverts the point map (export-mesh's way back to the world).
+      if (s < 1e3) BOOST_TEST(all_close(rn::ndc_to_world(p_ndc.unsqueeze(0), fitted), p, 1e-9));
     }
   }
+  BOOST_CHECK_THROW(rn::ndc_to_world(torch::tensor({0.0, 0.0, 1.0}, torch::kDouble).view({1, 3}), fitted), c10::Error);
+  BOOST_CHECK_THROW(rn::ndc_to_world(torch::zeros({1, 3}, torch::kDouble), rn::NdcSpace{}), std::invalid_argument);
 }
 
 BOOST_AUTO_TEST_CASE(the_scene_model_is_chosen_from_the_cameras) {

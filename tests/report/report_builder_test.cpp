@@ -7,6 +7,8 @@
 #include <set>
 #include <sstream>
 
+#include <tuple>
+
 #include <boost/test/unit_test.hpp>
 #include <torch/types.h>
 
@@ -82,6 +84,21 @@ Fixture make_fixture(const fs::path& root) {
         "vc3d-nerf evaluate --config configs/nerf_lego_fast.yaml --data d --output-dir o\n");
   write(nerf / "evaluate" / "metrics.json", R"({"psnr_mean": 33.1, "ssim_mean": 0.97, "n_views": 4, "weights_steps": 12000,
       "field": "grid", "render_rays_per_second": 90000, "threads": 2, "views": []})");
+  // A capture: its training and two evaluations of its checkpoints (out of order).
+  write(nerf / "fern_train" / "command.txt",
+        "vc3d-nerf train --config configs/nerf_capture.yaml --data ../shared/data/llff_fern --output-dir fern_train\n");
+  write(nerf / "fern_train" / "train_log.json",
+        R"([{"step": 20, "elapsed_s": 30.0, "loss": 0.1}, {"step": 40, "elapsed_s": 61.0, "loss": 0.05},
+            {"step": 60, "elapsed_s": 90.0, "loss": 0.04}, {"step": 80, "elapsed_s": 121.0, "loss": 0.03}])");
+  for (const auto& [minute, steps, psnr] : {std::tuple{2, 80, 17.4}, std::tuple{1, 40, 16.3}}) {
+    const fs::path e = nerf / ("fern_eval_" + std::to_string(minute));
+    write(e / "command.txt", "vc3d-nerf evaluate --config configs/nerf_capture.yaml --data ../shared/data/llff_fern "
+                             "--output-dir o --checkpoint fern_train/checkpoint_" + std::to_string(minute) + "min.pt\n");
+    write(e / "metrics.json", "{\"psnr_mean\": " + std::to_string(psnr) + ", \"ssim_mean\": 0.4, \"n_views\": 3, "
+                              "\"weights_steps\": " + std::to_string(steps) + ", \"image_size\": [504, 378], "
+                              "\"weights\": \"out/fern_train/checkpoint_" + std::to_string(minute) + "min.pt\", "
+                              "\"appearance\": {\"model\": \"affine\", \"psnr_right_half_fit_left\": 18.25}}");
+  }
   write(r / "bench-render" / "command.txt", "vc3d-bench-render --size 64 --no-speed\n");
   write(r / "bench-render" / "result.json", R"({"benchmark": "render", "image_size": [64, 64], "threads": 2, "speed": [],
       "speed_vs_error": [
@@ -260,6 +277,19 @@ BOOST_AUTO_TEST_CASE(each_problem_has_its_comparison_table) {
   BOOST_TEST(nerf->rows[0][0] == "nerf_lego_fast");
   BOOST_TEST(nerf->rows[0][3] == "10");     // training time from train_log.json
   BOOST_TEST(nerf->rows[0][6] == "33.10");  // test PSNR from the evaluation
+  // The capture's checkpoints, by training time: the minutes from the training log at the
+  // checkpoint's step, the appearance protocol's figure beside the headline one.
+  const TableSpec* captures = table_with_id(b.summary, "p1-nerf-captures-table");
+  BOOST_TEST_REQUIRE(captures);
+  BOOST_TEST_REQUIRE(captures->rows.size() == 2u);
+  BOOST_TEST(captures->rows[0][0] == "llff_fern");
+  BOOST_TEST(captures->rows[0][1] == "504x378");
+  BOOST_TEST(captures->rows[0][2] == "checkpoint_1min.pt");
+  BOOST_TEST(captures->rows[0][4] == "1.0");   // 61 s at step 40
+  BOOST_TEST(captures->rows[1][4] == "2.0");   // 121 s at step 80
+  BOOST_TEST(captures->rows[1][5] == "17.40");
+  BOOST_TEST(captures->rows[1][7] == "18.25");
+  BOOST_TEST(captures->rows[1][8] == "affine");
 
   const TableSpec* p2 = table_with_id(b.summary, "p2-table");
   BOOST_TEST_REQUIRE(p2);

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
     nlohmann::json out = vc3d::tools::surface::to_json(g::mesh_quality(mesh, reference, quality));
     out["triangles"] = mesh.faces.rows();
     out["samples_per_mesh"] = quality.samples;
+    out["distance"] = "point-to-triangle: exact Euclidean distance from each area-uniform sample to the other "
+                      "mesh's closest triangle (CGAL AABB tree), not to its samples";
     std::cout << out.dump(2) << "\n";
     return 0;
   });

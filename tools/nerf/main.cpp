@@ -45,13 +45,35 @@ struct LoadedModel {
   rn::SceneTransform scene;  // the capture-to-field transform training saved
 };
 
-// Renders one camera's image (H, W, 3) with the model, adding its samples to `samples`.
+// Renders one camera's image with the model (rgb (H, W, 3), depth and opacity (H, W)), adding
+// its samples to `samples`.
+rn::NerfRenderResult render_full(LoadedModel& m, const NerfRecipe& recipe,
+                                 const vr::PerspectiveCamera& camera, std::int64_t& samples) {
+  auto r = rn::render_image(*m.field, camera, recipe.sampler, m.grid ? &*m.grid : nullptr,
+                            vc3d::tools::nerf::background_tensor(recipe), recipe.loop.render_chunk);
+  samples += r.n_samples + r.n_density_samples;
+  return r;
+}
+
 torch::Tensor render_view(LoadedModel& m, const NerfRecipe& recipe,
                           const vr::PerspectiveCamera& camera, std::int64_t& samples) {
-  const auto r = rn::render_image(*m.field, camera, recipe.sampler, m.grid ? &*m.grid : nullptr,
-                                  vc3d::tools::nerf::background_tensor(recipe), recipe.loop.render_chunk);
-  samples += r.n_samples + r.n_density_samples;
-  return r.rgb;
+  return render_full(m, recipe, camera, samples).rgb;
+}
+
+// Depth maps (H, W) of one path as grey frames (H, W, 3): near bright, far and empty dark, the
+// scale the 99th percentile of the whole path's depths where something is hit.
+std::vector<torch::Tensor> depth_frames(const std::vector<torch::Tensor>& depth,
+                                        const std::vector<torch::Tensor>& opacity) {
+  std::vector<torch::Tensor> hit;
+  for (std::size_t i = 0; i < depth.size(); ++i) hit.push_back(depth[i].masked_select(opacity[i] > 0.5));
+  const auto all = torch::cat(hit);
+  const double far = all.numel() > 0 ? torch::quantile(all.to(torch::kDouble), 0.99).item<double>() : 1.0;
+  std::vector<torch::Tensor> frames;
+  for (std::size_t i = 0; i < depth.size(); ++i) {
+    const auto v = ((1 - depth[i] / std::max(far, 1e-6)).clamp(0, 1) * opacity[i]).unsqueeze(2);
+    frames.push_back(v.expand({-1, -1, 3}).contiguous());
+  }
+  return frames;
 }
 
 LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
@@ -68,6 +90,18 @@ LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
   m.steps = rn::load_field_checkpoint(m.weights, *m.field, m.grid ? &*m.grid : nullptr, &m.scene);
   m.field->eval();
   return m;
+}
+
+// The training split of the capture `data` in the frame the model of `checkpoint` (or the
+// shipped weights) was trained in, with the recipe's scene model fitted to it as training did;
+// `model` receives the model chosen.
+rn::CaptureSplit fit_recipe_to_capture(NerfRecipe& recipe, const fs::path& data, const fs::path& checkpoint,
+                                       rn::SceneModel& model) {
+  const fs::path weights = checkpoint.empty() ? vc3d::tools::data_path(recipe.shipped_weights) : checkpoint;
+  const rn::SceneTransform scene = rn::checkpoint_scene_transform(weights);
+  rn::CaptureSplit train = rn::load_capture_split(data, "train", vc3d::tools::nerf::capture_options(recipe, 0, scene));
+  model = vc3d::tools::nerf::apply_scene_model(recipe, train);
+  return train;
 }
 
 // The kept entries of the train_log.json of a run resumed at `step` (later ones are trained
@@ -124,9 +158,12 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
     val = rn::load_capture_split(data, "test", vn::capture_options(recipe, recipe.n_val_views, scene)).views;
   auto [origins, directions] = rn::split_rays(train);
   torch::manual_seed(recipe.seed);
+  const std::int64_t pixels_per_view = std::int64_t(train.width) * train.height;
+  const torch::Tensor image_index =
+      torch::arange(train.images.size(0), torch::kLong).repeat_interleave(pixels_per_view);
   rn::NerfTrainer trainer(rn::make_field(recipe.field), recipe.sampler, recipe.occupancy,
                           recipe.train, train.images.reshape({-1, 3}), origins, directions,
-                          vc3d::tools::nerf::background_tensor(recipe));
+                          vc3d::tools::nerf::background_tensor(recipe), image_index);
   trainer.set_scene_transform(scene);
   const fs::path log_path = opts.output_dir / "train_log.json";
   nlohmann::json log = nlohmann::json::array();
@@ -171,7 +208,11 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
             << ") scale " << scene.scale << "\n";
   std::cerr << "vc3d-nerf train: " << trainer.field().describe() << ", " << train.images.size(0)
             << " views " << train.width << "x" << train.height << ", sampler "
-            << to_string(recipe.sampler.type) << ", " << torch::get_num_threads() << " threads\n";
+            << to_string(recipe.sampler.type) << ", appearance " << rn::to_string(recipe.train.appearance)
+            << (recipe.train.samples_per_step > 0
+                    ? ", " + std::to_string(recipe.train.samples_per_step) + " samples a step"
+                    : ", " + std::to_string(recipe.train.batch_size) + " rays a step")
+            << ", " << torch::get_num_threads() << " threads\n";
   vc3d::tools::Progress progress("train", static_cast<std::size_t>(recipe.train.max_steps),
                                  static_cast<std::size_t>(trainer.steps_done()));
   hooks.on_progress = [&](const rn::TrainingProgress& p) {
@@ -182,6 +223,8 @@ int run_train(const vc3d::tools::CommonOptions& opts, const fs::path& data, bool
                             {"psnr", psnr},
                             {"lr", p.lr},
                             {"samples_per_ray", p.samples_per_ray},
+                            {"rays_per_step", p.rays_per_step},
+                            {"samples_beyond_per_ray", p.samples_beyond_per_ray},
                             {"density_samples_per_ray", p.density_samples_per_ray}};
     if (p.occupancy) entry["occupancy"] = *p.occupancy;
     std::string msg = "loss " + format(p.loss, 5) + " psnr " + format(psnr) + " samples/ray " +
@@ -230,13 +273,17 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
   if (recipe.scene_model != rn::SceneModel::box) {
-    // The scene model is fitted on the training split, in the frame the checkpoint was trained in.
-    const fs::path weights = checkpoint.empty() ? vc3d::tools::data_path(recipe.shipped_weights) : checkpoint;
-    const rn::SceneTransform scene = rn::checkpoint_scene_transform(weights);
-    vc3d::tools::nerf::apply_scene_model(
-        recipe, rn::load_capture_split(data, "train", vc3d::tools::nerf::capture_options(recipe, 0, scene)));
+    rn::SceneModel model;
+    fit_recipe_to_capture(recipe, data, checkpoint, model);
   }
   LoadedModel model = load_model(recipe, checkpoint);
+  // Per-image colour maps, when the model was trained with them: a test view has none, so the
+  // mean of the training maps renders it (the headline figures); the same renders without a map,
+  // and every model (with maps or not) scored on the right half of each view after fitting a
+  // map to its left half (fit_appearance), are reported beside them (docs/nerf.md,
+  // "Appearance").
+  const torch::Tensor maps = rn::checkpoint_appearance(model.weights);
+  const torch::Tensor mean_map = maps.defined() ? rn::mean_appearance(maps) : torch::Tensor();
   const rn::BlenderSplit test =
       rn::load_capture_split(data, "test", vc3d::tools::nerf::capture_options(recipe, max_views, model.scene)).views;
   vc3d::tools::nerf::require_render_memory(recipe, std::int64_t(test.width) * test.height);
@@ -244,19 +291,32 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   const std::int64_t V = test.images.size(0);
   vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
   nlohmann::json views = nlohmann::json::array();
-  double psnr_sum = 0, ssim_sum = 0;
+  double psnr_sum = 0, ssim_sum = 0, raw_sum = 0, half_fit_sum = 0, half_sum = 0;
   std::int64_t samples = 0;
   std::vector<torch::Tensor> top, bottom;
   double seconds = 0;  // rendering only, not the metrics
   for (std::int64_t v = 0; v < V; ++v) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto image = render_view(model, recipe, test.cameras[v], samples);
+    const auto raw = render_view(model, recipe, test.cameras[v], samples);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double p = vr::psnr(image, test.images[v]);
-    const double s = vr::ssim(image, test.images[v]);
+    const auto& truth = test.images[v];
+    const rn::AppearanceScores score = rn::score_view(raw, truth, mean_map);
+    const auto image = mean_map.defined()
+                           ? rn::apply_appearance(raw.reshape({-1, 3}), mean_map).view(raw.sizes())
+                           : raw;
+    const double p = score.psnr, s = score.ssim;
     psnr_sum += p;
     ssim_sum += s;
-    views.push_back({{"file", test.files[v].filename().string()}, {"psnr", p}, {"ssim", s}});
+    half_fit_sum += score.psnr_right_half_fit_left;
+    half_sum += score.psnr_right_half;
+    nlohmann::json view = {{"file", test.files[v].filename().string()}, {"psnr", p}, {"ssim", s},
+                           {"psnr_right_half", score.psnr_right_half},
+                           {"psnr_right_half_fit_left", score.psnr_right_half_fit_left}};
+    if (maps.defined()) {
+      raw_sum += score.psnr_no_map;
+      view["psnr_no_map"] = score.psnr_no_map;
+    }
+    views.push_back(view);
     if (v < recipe.grid_views) {
       top.push_back(test.images[v]);
       bottom.push_back(image);
@@ -276,13 +336,26 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
                             {"render_rays_per_second", rays / seconds},
                             {"samples_per_ray", double(samples) / rays},
                             {"threads", torch::get_num_threads()},
+                            {"appearance",
+                             {{"model", maps.defined() ? "affine" : "off"},
+                              {"protocol", maps.defined()
+                                               ? "psnr_mean/ssim_mean: the mean of the training "
+                                                 "images' colour maps; psnr_no_map: no map"
+                                               : "no colour maps"},
+                              {"half_protocol", "right half of each view, after fitting a colour map "
+                                                "to its left half by least squares (fit_appearance)"},
+                              {"psnr_right_half_fit_left", half_fit_sum / V},
+                              {"psnr_right_half", half_sum / V}}},
                             {"views", views}};
+  if (maps.defined()) metrics["appearance"]["psnr_no_map"] = raw_sum / V;
   vc3d::write_text_atomically(opts.output_dir / "metrics.json", metrics.dump(2) + "\n");
   if (!top.empty()) {
     const auto grid = torch::cat({torch::cat(top, 1), torch::cat(bottom, 1)}, 0);
     vr::write_png(opts.output_dir / "test_grid.png", grid);
   }
-  progress.finish("mean psnr " + format(psnr_sum / V) + " dB, ssim " + format(ssim_sum / V, 4));
+  progress.finish("mean psnr " + format(psnr_sum / V) + " dB, ssim " + format(ssim_sum / V, 4) +
+                  "; right halves " + format(half_sum / V) + " dB, " + format(half_fit_sum / V) +
+                  " dB with a map fitted to the left halves");
   std::cout << metrics.dump(2) << "\n";
   return 0;
 }
@@ -301,28 +374,91 @@ std::pair<NerfRecipe, LoadedModel> start_model_run(const vc3d::tools::CommonOpti
   return {std::move(recipe), std::move(model)};
 }
 
-int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views) {
-  auto [recipe, model] = start_model_run(opts, checkpoint, /*render=*/true);
-  vr::OrbitOptions orbit;
-  orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
-  orbit.radius = recipe.orbit_radius;
-  orbit.z_up = true;
-  orbit.height = recipe.orbit_height;
-  orbit.focal = recipe.orbit_focal;
-  orbit.image_size = vr::ImageSize{recipe.data.width, recipe.data.height};
-  const auto cameras = vr::orbit_cameras(orbit);
+// The cameras of a capture's render path (camera_paths.h) in the field's frame, at the size and
+// with the intrinsics of its first training view.
+std::vector<vr::PerspectiveCamera> capture_path(const rn::CaptureSplit& train, rn::CameraPath path, int n_frames) {
+  const torch::Tensor c2w = train.views.camera_to_world.to(torch::kDouble);
+  torch::Tensor poses;
+  if (path == rn::CameraPath::interpolate) {
+    if (c2w.size(0) < 2) throw UsageError("--path interpolate needs at least 2 training cameras");
+    poses = rn::interpolate_poses(c2w, n_frames);
+  } else if (path == rn::CameraPath::spiral) {
+    poses = rn::spiral_poses(c2w, n_frames, train.near, train.far);
+  } else {
+    // About the cameras' up axis through the field's origin, at their median radius and height.
+    const auto up = rn::estimate_up(c2w);
+    const auto u = torch::tensor({up[0], up[1], up[2]}, torch::kDouble);
+    const auto centres = c2w.narrow(1, 0, 3).select(2, 3);
+    const auto height = centres.mv(u);
+    const auto radius = (centres - height.unsqueeze(1) * u.unsqueeze(0)).norm(2, 1);
+    poses = rn::orbit_poses(up, radius.median().item<double>(), height.median().item<double>(), n_frames);
+  }
+  std::vector<vr::PerspectiveCamera> cameras;
+  for (std::int64_t k = 0; k < poses.size(0); ++k)
+    cameras.push_back(rn::camera_from_pixels(poses[k].to(torch::kFloat), train.intrinsics.front()));
+  return cameras;
+}
+
+int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint, int n_views,
+               const fs::path& data, const std::string& path_name) {
+  std::optional<rn::CameraPath> path;
+  if (path_name != "auto") path = rn::parse_camera_path(path_name);  // std::invalid_argument: exit 2
+  if (data.empty() && path && *path != rn::CameraPath::orbit)
+    throw UsageError("--path " + path_name + " follows a capture's cameras: give its --data");
+  std::vector<vr::PerspectiveCamera> cameras;
+  NerfRecipe recipe;
+  LoadedModel model;
+  if (data.empty()) {
+    // The course's orbit: radius 4, up +Z, the config's image size.
+    std::tie(recipe, model) = start_model_run(opts, checkpoint, /*render=*/true);
+    vr::OrbitOptions orbit;
+    orbit.n_views = n_views > 0 ? n_views : recipe.orbit_views;
+    orbit.radius = recipe.orbit_radius;
+    orbit.z_up = true;
+    orbit.height = recipe.orbit_height;
+    orbit.focal = recipe.orbit_focal;
+    orbit.image_size = vr::ImageSize{recipe.data.width, recipe.data.height};
+    cameras = vr::orbit_cameras(orbit);
+  } else {
+    vc3d::tools::configure_threads(opts.threads);
+    auto config = vc3d::tools::load_config(opts);
+    recipe = vc3d::tools::nerf::read_recipe(config);
+    config.check_all_used();
+    rn::SceneModel scene_model;
+    const rn::CaptureSplit train = fit_recipe_to_capture(recipe, data, checkpoint, scene_model);
+    vc3d::tools::nerf::require_render_memory(recipe, std::int64_t(train.views.width) * train.views.height);
+    model = load_model(recipe, checkpoint);
+    const rn::CameraPath chosen = path ? *path
+                                  : train.forward_facing                     ? rn::CameraPath::spiral
+                                  : train.layout == rn::CaptureLayout::blender ? rn::CameraPath::orbit
+                                                                             : rn::CameraPath::interpolate;
+    const int frames = n_views > 0 ? n_views : chosen == rn::CameraPath::orbit ? recipe.orbit_views : 120;
+    cameras = capture_path(train, chosen, frames);
+    vc3d::tools::begin_run(opts, config);
+    std::cerr << "vc3d-nerf render: " << rn::to_string(chosen) << " path, " << cameras.size() << " frames "
+              << train.views.width << "x" << train.views.height << "\n";
+  }
+  // Views of a model with colour maps take the training maps' mean.
+  const torch::Tensor maps = rn::checkpoint_appearance(model.weights);
+  const torch::Tensor mean_map = maps.defined() ? rn::mean_appearance(maps) : torch::Tensor();
   vc3d::tools::Progress progress("render", cameras.size());
-  std::vector<torch::Tensor> frames;
+  std::vector<torch::Tensor> frames, depth, opacity;
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t samples = 0;
   for (std::size_t i = 0; i < cameras.size(); ++i) {
-    frames.push_back(render_view(model, recipe, cameras[i], samples));
+    auto r = render_full(model, recipe, cameras[i], samples);
+    if (mean_map.defined())
+      r.rgb = rn::apply_appearance(r.rgb.reshape({-1, 3}), mean_map).view(r.rgb.sizes()).clamp(0, 1);
+    frames.push_back(r.rgb);
+    depth.push_back(r.depth);
+    opacity.push_back(r.opacity);
     progress.update(i + 1);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   vr::write_gif(opts.output_dir / "render_nerf.gif", frames);
   vr::write_png(opts.output_dir / "render_nerf_frame0.png", frames.front());
-  const double rays = double(cameras.size()) * orbit.image_size.width * orbit.image_size.height;
+  if (!data.empty()) vr::write_gif(opts.output_dir / "render_depth.gif", depth_frames(depth, opacity));
+  const double rays = double(cameras.size()) * cameras.front().image_size.width * cameras.front().image_size.height;
   progress.finish("wrote " + (opts.output_dir / "render_nerf.gif").string() + " (" +
                   format(rays / seconds, 0) + " rays/s, " + format(double(samples) / rays, 1) +
                   " samples/ray)");
@@ -342,20 +478,45 @@ int run_export(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
 }
 
 int run_export_mesh(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoint,
-                    const vc3d::tools::nerf::DensityMeshOptions& mesh_opts) {
+                    const vc3d::tools::nerf::DensityMeshOptions& mesh_opts, const fs::path& data) {
   // As start_model_run, with the memory estimate between loading the model (the occupancy grid
   // says which blocks are sampled) and claiming the folder: a refusal writes nothing.
   vc3d::tools::configure_threads(opts.threads);
   auto config = vc3d::tools::load_config(opts);
-  const NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
+  NerfRecipe recipe = vc3d::tools::nerf::read_recipe(config);
   config.check_all_used();
+  // A capture's scene model is fitted again from its training cameras; only its foreground is
+  // meshed: the box itself, the foreground cube [-1, 1]^3 of a contracted scene, or the NDC
+  // frustum from the near plane to the far bound, mapped back to the world.
+  rn::SceneModel scene_model = rn::SceneModel::box;
+  std::array<double, 6> box = recipe.sampler.aabb;
+  if (recipe.scene_model != rn::SceneModel::box) {
+    if (data.empty())
+      throw UsageError("scene.model is " + rn::to_string(recipe.scene_model) +
+                       ": give the capture the checkpoint was trained on with --data");
+    const rn::CaptureSplit train = fit_recipe_to_capture(recipe, data, checkpoint, scene_model);
+    box = recipe.sampler.aabb;
+    if (scene_model == rn::SceneModel::unbounded) box = {-1, -1, -1, 1, 1, 1};
+    if (scene_model == rn::SceneModel::ndc && train.far > 0)
+      box[5] = std::min(box[5], 1 - 2 * recipe.sampler.ndc.near / train.far);
+  }
   LoadedModel model = load_model(recipe, checkpoint);
   vc3d::common::require_memory(vc3d::tools::nerf::estimate_density_mesh_memory(
-      *model.field, recipe.sampler.aabb, model.grid ? &*model.grid : nullptr, mesh_opts));
+      *model.field, box, model.grid ? &*model.grid : nullptr, mesh_opts));
   vc3d::tools::begin_run(opts, config);
   const auto t0 = std::chrono::steady_clock::now();
-  const auto m = vc3d::tools::nerf::extract_density_mesh(
-      *model.field, recipe.sampler.aabb, model.grid ? &*model.grid : nullptr, model.scene, mesh_opts);
+  const bool ndc = scene_model == rn::SceneModel::ndc;
+  auto m = vc3d::tools::nerf::extract_density_mesh(*model.field, box, model.grid ? &*model.grid : nullptr,
+                                                   ndc ? rn::SceneTransform{} : model.scene, mesh_opts);
+  if (ndc && m.mesh.vertices.rows() > 0) {
+    // NDC -> the field's frame -> the capture's; the NDC map reverses orientation (its Jacobian's
+    // determinant is negative), so the triangles are turned back to face outwards.
+    const auto v = torch::from_blob(m.mesh.vertices.data(), {m.mesh.vertices.rows(), 3}, torch::kDouble);
+    const auto world = rn::to_capture_frame(rn::ndc_to_world(v.clone(), recipe.sampler.ndc), model.scene).contiguous();
+    std::copy(world.data_ptr<double>(), world.data_ptr<double>() + world.numel(), m.mesh.vertices.data());
+    m.mesh.faces.col(1).swap(m.mesh.faces.col(2));
+    m.mesh.normals.resize(0, 3);
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (m.mesh.faces.rows() == 0)
     throw vc3d::InputError("no surface: the density of " + model.weights.string() +
@@ -366,6 +527,7 @@ int run_export_mesh(const vc3d::tools::CommonOptions& opts, const fs::path& chec
   const Eigen::RowVector3d lo = m.mesh.vertices.colwise().minCoeff(), hi = m.mesh.vertices.colwise().maxCoeff();
   nlohmann::json info = {{"mesh", mesh_path.filename().string()},
                          {"frame", "capture"},
+                         {"scene_model", rn::to_string(scene_model)},
                          {"vertices", m.mesh.vertices.rows()},
                          {"faces", m.mesh.faces.rows()},
                          {"open_edges", m.open_edges},
@@ -412,11 +574,19 @@ int main(int argc, char** argv) {
   evaluate->add_option("--checkpoint", eval_ckpt, "Checkpoint (default: the shipped weights)");
   evaluate->add_option("--max-views", max_views, "Evaluate the first N test views (0: all)")
       ->check(vc3d::tools::integer_range(0, 1000000));
-  auto* render = app.add_subcommand("render", "Render the course's orbit GIF (render_nerf.gif)");
+  auto* render = app.add_subcommand(
+      "render", "Render a camera path -> render_nerf.gif: the course's orbit, or with --data the capture's path (and render_depth.gif)");
   vc3d::tools::add_common_options(*render, render_opts);
+  fs::path render_data;
+  std::string render_path = "auto";
   render->add_option("--checkpoint", render_ckpt, "Checkpoint (default: the shipped weights)");
-  render->add_option("--views", render_views, "Orbit frames (0: the config's, 20)")
+  render->add_option("--views", render_views, "Frames (0: the config's 20 for an orbit, 120 for a capture's path)")
       ->check(vc3d::tools::integer_range(0, 100000));
+  render->add_option("--data", render_data,
+                     "The capture the checkpoint was trained on: its cameras set the path, size and intrinsics");
+  render->add_option("--path", render_path,
+                     "orbit (about the cameras' up axis), interpolate (through the training cameras in order), spiral "
+                     "(NeRF's, forward-facing captures) or auto (spiral when forward-facing, orbit for Blender, else interpolate)");
   vc3d::tools::CommonOptions export_opts;
   fs::path export_ckpt, export_out;
   auto* exporter = app.add_subcommand("export", "Write the weights-only file of a checkpoint (for data/)");
@@ -429,18 +599,21 @@ int main(int argc, char** argv) {
   auto* mesher = app.add_subcommand("export-mesh", "Marching cubes on the density -> mesh.ply (capture frame)");
   vc3d::tools::add_common_options(*mesher, mesh_opts);
   mesher->add_option("--checkpoint", mesh_ckpt, "Checkpoint (default: the shipped weights)");
+  fs::path mesh_data;
+  mesher->add_option("--data", mesh_data,
+                     "The capture the checkpoint was trained on (needed unless scene.model is box): only its foreground is meshed");
   mesher->add_option("--resolution", mesh.resolution, "Grid cells along the box's longest side")
       ->check(vc3d::tools::integer_range(8, 4096));
   mesher->add_option("--threshold", mesh.threshold, "Density of the surface (1 / field unit)")
       ->check(vc3d::tools::number_range(1e-6, 1e9));
   return vc3d::tools::tool_main(app, argc, argv, [&] {
     if (*exporter) return run_export(export_opts, export_ckpt, export_out);
-    if (*mesher) return run_export_mesh(mesh_opts, mesh_ckpt, mesh);
+    if (*mesher) return run_export_mesh(mesh_opts, mesh_ckpt, mesh, mesh_data);
     if (*train) {
       if (const auto code = vc3d::tools::launch_ranks_if_requested(parallel, argc, argv)) return *code;
       return run_train(train_opts, train_data, resume, max_minutes, parallel);
     }
     if (*evaluate) return run_evaluate(eval_opts, eval_data, eval_ckpt, max_views);
-    return run_render(render_opts, render_ckpt, render_views);
+    return run_render(render_opts, render_ckpt, render_views, render_data, render_path);
   });
 }

@@ -103,6 +103,13 @@ NerfRecipe read_recipe(Config& c) {
   t.lr_gamma = c.get<double>("training.lr_scheduler_gamma", t.lr_gamma);
   t.lr_final_factor = c.get<double>("training.lr_final_factor", t.lr_final_factor);
   t.max_steps = c.get<long long>("training.max_steps", t.max_steps);
+  t.samples_per_step = c.get<long long>("training.samples_per_step", t.samples_per_step);
+  {
+    const std::string a = c.get<std::string>("training.appearance", "off");
+    if (a == "auto") r.appearance_auto = true;
+    else t.appearance = rn::parse_appearance_model(a);
+  }
+  t.appearance_regularization = c.get<double>("training.appearance_regularization", t.appearance_regularization);
   t.adam_eps = c.get<double>("training.adam_eps", f.type == rn::FieldType::grid ? 1e-15 : 1e-8);
   t.adam_beta2 = c.get<double>("training.adam_beta2", f.type == rn::FieldType::grid ? 0.99 : 0.999);
   rn::validate(t);
@@ -141,6 +148,9 @@ rn::CaptureOptions capture_options(const NerfRecipe& recipe, int max_views,
 rn::SceneModel apply_scene_model(NerfRecipe& recipe, const rn::CaptureSplit& train) {
   const rn::SceneModel model = rn::choose_scene_model(recipe.scene_model, train);
   rn::apply_scene_model(model, train, recipe.sampler, recipe.field, recipe.occupancy ? &*recipe.occupancy : nullptr);
+  if (recipe.appearance_auto)
+    recipe.train.appearance = train.layout == rn::CaptureLayout::blender ? rn::AppearanceModel::off
+                                                                         : rn::AppearanceModel::affine;
   recipe.data.width = train.views.width;
   recipe.data.height = train.views.height;
   return model;

@@ -20,6 +20,8 @@ struct NerfRecipe {
   rendering::nerf::NerfSamplerOptions sampler;
   std::optional<rendering::nerf::OccupancyGridOptions> occupancy;  // set for the occupancy sampler
   rendering::nerf::TrainOptions train;
+  bool appearance_auto = false;           // training.appearance "auto": affine for photographs,
+                                          // off for Blender renders (apply_scene_model decides)
   rendering::nerf::BlenderOptions data;
   rendering::nerf::NormalizationOptions normalization;  // data.normalization, camera_radius, ...
   int holdout_every = 8;                  // data.holdout_every: test frame every n-th (no lists)
@@ -59,8 +61,8 @@ void require_training_memory(const NerfRecipe& recipe);
 void require_render_memory(const NerfRecipe& recipe, std::int64_t rays);
 
 /// Resolves the recipe's scene model for the capture whose training split is `train`
-/// (scene_model.h) and sets up the sampler, field and occupancy grid for it; the image size
-/// becomes the split's. Returns the model used.
+/// (scene_model.h) and sets up the sampler, field and occupancy grid for it, and resolves
+/// training.appearance "auto"; the image size becomes the split's. Returns the model used.
 rendering::nerf::SceneModel apply_scene_model(NerfRecipe& recipe, const rendering::nerf::CaptureSplit& train);
 
 }  // namespace vc3d::tools::nerf

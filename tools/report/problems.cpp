@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include <ATen/ATen.h>
 #include <torch/types.h>
@@ -255,6 +256,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
   std::map<std::string, Recipe> recipes;
   std::vector<std::string> labels;
   for (const Run* r : trains) {
+    if (config_name(*r).rfind("nerf_lego", 0) != 0) continue;  // captures: capture_part
     Recipe& rec = recipes[config_name(*r)];
     const json log = read_json(r->dir / "train_log.json");
     if (!log.is_array()) continue;
@@ -278,6 +280,7 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
     labels.push_back(run_label(*r));
   }
   for (const Run* r : evals) {
+    if (config_name(*r).rfind("nerf_lego", 0) != 0) continue;  // captures: capture_part
     Recipe& rec = recipes[config_name(*r)];
     const json m = read_json(r->dir / "metrics.json");
     if (!m.is_object()) continue;
@@ -359,6 +362,96 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
       page.table(t);
     }
   }
+}
+
+// The value of `flag` in a run's command ("--data DIR" or "--data=DIR"), or "".
+std::string flag_value(const Run& run, const std::string& flag) {
+  std::stringstream s(run.command);
+  std::string word;
+  while (s >> word) {
+    if (word == flag && (s >> word)) return word;
+    if (word.rfind(flag + "=", 0) == 0) return word.substr(flag.size() + 1);
+  }
+  return "";
+}
+
+// Real captures (evaluations with a recipe other than the lego's): test PSNR / SSIM against
+// training time per capture, from each evaluation's metrics.json and the training log of the run
+// its checkpoint came from (the folder holding it), with the test views beside the photographs.
+void capture_part(Page& page, const Runs& runs) {
+  struct Point {
+    double minutes = NAN, psnr = NAN;
+    std::vector<std::string> row;
+    const Run* run = nullptr;
+  };
+  std::map<std::string, std::vector<Point>> captures;
+  std::map<std::string, const Run*> trains;  // by run folder name
+  for (const Run* r : runs)
+    if (r->tool == "vc3d-nerf" && subcommand(*r) == "train") trains[r->dir.filename().string()] = r;
+  for (const Run* r : runs) {
+    if (r->tool != "vc3d-nerf" || subcommand(*r) != "evaluate" || config_name(*r).rfind("nerf_lego", 0) == 0) continue;
+    const json m = read_json(r->dir / "metrics.json");
+    if (!m.is_object()) continue;
+    const fs::path weights = m.value("weights", std::string());
+    const auto steps = number_at(m, "weights_steps");
+    Point p;
+    p.run = r;
+    p.psnr = number_at(m, "psnr_mean").value_or(NAN);
+    if (const auto t = trains.find(weights.parent_path().filename().string()); t != trains.end() && steps) {
+      const json log = read_json(t->second->dir / "train_log.json");
+      double best = -1;
+      if (log.is_array())
+        for (const auto& e : log) {
+          const auto s = number_at(e, "step"), el = number_at(e, "elapsed_s");
+          if (s && el && *s <= *steps && *s > best) {
+            best = *s;
+            p.minutes = *el / 60;
+          }
+        }
+    }
+    std::string size = "-";
+    if (m.contains("image_size") && m["image_size"].is_array() && m["image_size"].size() == 2)
+      size = num(m["image_size"][0].get<double>()) + "x" + num(m["image_size"][1].get<double>());
+    const std::string capture = fs::path(flag_value(*r, "--data")).filename().string();
+    p.row = {capture, size, weights.filename().string(), num(steps), num(std::isnan(p.minutes) ? std::nullopt : std::optional<double>(p.minutes), 1),
+             num(number_at(m, "psnr_mean"), 2), num(number_at(m, "ssim_mean"), 3),
+             num(number_at(m, "appearance/psnr_right_half_fit_left"), 2),
+             m.contains("appearance") && m["appearance"].is_object() ? m["appearance"].value("model", "-") : "-"};
+    captures[capture + " " + size].push_back(p);
+  }
+  if (captures.empty()) return;
+  page.heading(3, "p1-nerf-captures", "NeRF on captures: test PSNR against training time");
+  TableSpec t;
+  t.id = "p1-nerf-captures-table";
+  t.title = "Captures: test views (held out) against training time, per checkpoint";
+  t.columns = {"capture", "image size", "checkpoint", "steps", "training time (min)", "test PSNR (dB)", "test SSIM",
+               "right halves, map fitted on the left (dB)", "appearance"};
+  ChartSpec c;
+  c.title = "Captures: test PSNR against training time";
+  c.capability = "nerf";
+  c.x = {"training time", "min"};
+  c.y = {"PSNR on held-out views", "dB"};
+  std::set<const Run*> used;
+  for (auto& [name, points] : captures) {
+    std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) { return a.minutes < b.minutes; });
+    Series series{name, {}, {}, {}};
+    for (const auto& p : points) {
+      t.rows.push_back(p.row);
+      t.row_keys.push_back(name + " " + p.row[2]);
+      used.insert(p.run);
+      if (!std::isnan(p.minutes) && !std::isnan(p.psnr)) {
+        series.x.push_back(p.minutes);
+        series.y.push_back(p.psnr);
+        series.labels.push_back(p.row[2]);
+      }
+    }
+    if (!series.x.empty()) c.series.push_back(series);
+  }
+  t.label = joined_labels(used);
+  page.table(t);
+  c.label = t.label;
+  c.source = "metrics.json of vc3d-nerf evaluate, train_log.json of the checkpoint's training";
+  if (!c.series.empty()) page.chart(c);
 }
 
 void render_speed(Page& page, const Run* bench) {
@@ -566,7 +659,11 @@ int group_of(const std::string& method, const json& m) {
 
 std::string slot_of(const Run& run) {
   if (run.tool == "vc3d-render") return "render:" + (config_name(run).empty() ? run.dir.filename().string() : config_name(run));
-  if (run.tool == "vc3d-nerf") return "nerf-" + subcommand(run) + ":" + config_name(run);
+  if (run.tool == "vc3d-nerf") {
+    // The lego recipes: one run each; a capture's runs (its checkpoints, other captures) all stay.
+    const std::string slot = "nerf-" + subcommand(run) + ":" + config_name(run);
+    return config_name(run).rfind("nerf_lego", 0) == 0 ? slot : slot + ":" + run.dir.string();
+  }
   if (run.tool.rfind("vc3d-bench", 0) == 0) return run.tool;
   if (run.tool == "vc3d-cubes" || run.tool == "vc3d-surface-experiment") return run.tool;
   if (run.tool == "vc3d-points") {
@@ -622,6 +719,7 @@ void problem1(Page& page, const Runs& runs) {
     if (r->tool == "vc3d-nerf" || r->tool == "vc3d-bench-nerf") nerf_runs.push_back(r);
   }
   nerf_part(nerf, nerf_runs, compare);
+  capture_part(nerf, nerf_runs);
 
   TableSpec t;
   t.id = "p1-table";

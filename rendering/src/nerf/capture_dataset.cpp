@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <stdexcept>
 
@@ -92,7 +93,30 @@ torch::Tensor read_matrix(const nlohmann::json& m, const fs::path& file, const s
 struct NerfstudioCapture {
   std::vector<Frame> frames;  // sorted by key
   std::map<std::string, std::set<std::string>> lists;  // "train" / "val" / "test" -> keys
+  std::optional<SceneTransform> ngp_frame;  // instant-ngp's unit cube, when the file sets it
+  double aabb_scale = 0;                    // instant-ngp's aabb_scale (0: not given)
 };
+
+// instant-ngp's frame (its nerf_loader: a position p of the capture is s * (p_y, p_z, p_x) +
+// offset, the scene of interest the unit cube [0, 1]^3, the background out to aabb_scale times
+// it) as vc3d's transform: the cube becomes the foreground [-1, 1]^3 (scale 2 s), its centre
+// the capture point that maps to (0.5, 0.5, 0.5). Defaults: scale 0.33, offset 0.5 (instant-ngp's).
+std::optional<SceneTransform> read_ngp_frame(const nlohmann::json& doc, const fs::path& json) {
+  if (!doc.contains("aabb_scale") && !doc.contains("scale") && !doc.contains("offset")) return std::nullopt;
+  const double s = doc.value("scale", 0.33);
+  std::array<double, 3> offset{0.5, 0.5, 0.5};
+  if (doc.contains("offset")) {
+    const auto& o = doc["offset"];
+    if (!o.is_array() || o.size() != 3 || !o[0].is_number() || !o[1].is_number() || !o[2].is_number())
+      fail(json, "'offset' must be an array of 3 numbers (instant-ngp's)");
+    for (int a = 0; a < 3; ++a) offset[a] = o[a].get<double>();
+  }
+  if (!(s > 0) || !std::isfinite(s)) fail(json, "'scale' must be a positive number (instant-ngp's), got " + std::to_string(s));
+  SceneTransform t;
+  t.scale = 2 * s;
+  t.centre = {(0.5 - offset[2]) / s, (0.5 - offset[0]) / s, (0.5 - offset[1]) / s};
+  return t;
+}
 
 nlohmann::json read_json(const fs::path& file, const std::string& expected) {
   std::ifstream in(file);
@@ -160,6 +184,12 @@ NerfstudioCapture read_nerfstudio(const fs::path& root) {
         fail(json, where + ": negative fl_x, fl_y, w or h");
       out.frames.push_back(std::move(fr));
     }
+    if (doc.contains("aabb_scale")) {
+      if (!doc["aabb_scale"].is_number() || !(doc["aabb_scale"].get<double>() >= 1))
+        fail(json, "'aabb_scale' must be a number >= 1 (instant-ngp's)");
+      out.aabb_scale = doc["aabb_scale"].get<double>();
+    }
+    out.ngp_frame = read_ngp_frame(doc, json);
     for (const char* split : {"train", "val", "test"}) {
       const std::string key = std::string(split) + "_filenames";
       if (!doc.contains(key)) continue;
@@ -394,6 +424,8 @@ struct Capture {
   std::map<std::string, std::set<std::string>> lists;
   torch::Tensor points;  // (N, 3) or empty
   fs::path pose_file;    // for messages
+  std::optional<SceneTransform> ngp_frame;  // instant-ngp's transforms.json frame
+  double aabb_scale = 0;
 };
 
 Capture read_capture(const fs::path& root, CaptureLayout layout, int want_longest) {
@@ -407,6 +439,8 @@ Capture read_capture(const fs::path& root, CaptureLayout layout, int want_longes
     c.frames = std::move(ns.frames);
     c.lists = std::move(ns.lists);
     c.pose_file = root / "transforms.json";
+    c.ngp_frame = ns.ngp_frame;
+    c.aabb_scale = ns.aabb_scale;
   } else {
     ColmapCapture cm = read_colmap(root);
     c.frames = std::move(cm.frames);
@@ -594,6 +628,7 @@ SceneTransform capture_scene_transform(const fs::path& root, const CaptureOption
   if (train.empty()) fail(capture.pose_file, "the training split is empty");
   if (layout == CaptureLayout::llff && (n.mode == PoseNormalization::automatic || n.mode == PoseNormalization::bounds))
     return llff_bounds_transform(capture.frames, train);
+  if (capture.ngp_frame && n.mode == PoseNormalization::automatic) return *capture.ngp_frame;
   if (n.mode == PoseNormalization::bounds)
     fail(capture.pose_file, "normalisation 'bounds' needs an LLFF capture's near/far bounds; this is a " +
                                 to_string(layout) + " capture (use auto, points or cameras)");
@@ -647,6 +682,7 @@ CaptureSplit load_capture_split(const fs::path& root, const std::string& split,
     }
   }
   out.forward_facing = is_forward_facing(out.views.camera_to_world);
+  out.aabb_scale = capture.aabb_scale;
   return out;
 }
 

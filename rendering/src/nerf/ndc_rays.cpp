@@ -75,6 +75,24 @@ std::vector<torch::Tensor> ndc_rays(const torch::Tensor& origins, const torch::T
   return {torch::stack({o0, o1, o2}, 1), torch::stack({d0, d1, d2}, 1)};
 }
 
+torch::Tensor ndc_to_world(const torch::Tensor& points, const NdcSpace& ndc) {
+  TORCH_CHECK(points.dim() == 2 && points.size(1) == 3, "ndc_to_world: points must be (N, 3), got ", points.sizes());
+  if (!ndc.enabled) throw std::invalid_argument("ndc_to_world: the NDC space is not enabled");
+  validate(ndc);
+  TORCH_CHECK(points.numel() == 0 || (points.select(1, 2) < 1).all().item<bool>(),
+              "ndc_to_world: z' must be < 1 (z' = 1 is infinitely far)");
+  const auto opts = points.options();
+  const torch::Tensor r = torch::tensor(std::vector<double>(ndc.rotation.begin(), ndc.rotation.end()), torch::kDouble)
+                              .view({3, 3})
+                              .to(opts.dtype());
+  const torch::Tensor c = torch::tensor(std::vector<double>(ndc.origin.begin(), ndc.origin.end()), torch::kDouble)
+                              .to(opts.dtype());
+  const auto z = 2 * ndc.near / (points.select(1, 2) - 1);
+  const auto x = -points.select(1, 0) * z / ndc.focal_x, y = -points.select(1, 1) * z / ndc.focal_y;
+  // Back to the world: x = R x_ref + c, rows: x_ref R^T + c.
+  return torch::stack({x, y, z}, 1).matmul(r.t()) + c;
+}
+
 bool is_forward_facing(const torch::Tensor& camera_to_world, double max_angle_deg) {
   const torch::Tensor p = poses_3x4(camera_to_world, "is_forward_facing");
   const torch::Tensor back = p.select(2, 2);

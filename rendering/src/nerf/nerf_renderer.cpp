@@ -17,8 +17,15 @@ namespace {
 
 struct Accumulated {
   torch::Tensor rgb, opacity, depth, t_stop;
-  std::int64_t n = 0;
+  std::int64_t n = 0, n_beyond = 0;
 };
+
+// Of contracted positions `pts` (M, 3), those beyond the foreground |x|_inf > 1 (0 unless the
+// scene is contracted).
+std::int64_t count_beyond(const torch::Tensor& pts, const NerfSamplerOptions& s) {
+  if (!s.contract || pts.size(0) == 0) return 0;
+  return (pts.abs().amax(1) > 1.0f).sum().item<std::int64_t>();
+}
 
 // The marching options of the occupancy sampler.
 MarchOptions march_options(const NerfSamplerOptions& s) {
@@ -90,6 +97,7 @@ Accumulated march_chunked(RadianceField& field, const torch::Tensor& o, const to
       od_a = c.optical_depth;
       od.index_copy_(0, active, od_a);
       acc.n += M;
+      acc.n_beyond += count_beyond(pts, s);
     }
     t_cur.index_copy_(0, active, samples.t_next);
     const auto terminated = od_a > log_eps;
@@ -115,6 +123,7 @@ NerfRenderResult shade(RadianceField& field, const torch::Tensor& o, const torch
   out.opacity = c.opacity;
   out.depth = c.depth;
   out.n_samples = samples.size();
+  out.n_samples_beyond = count_beyond(pts, s);
   return out;
 }
 
@@ -188,6 +197,7 @@ NerfRenderResult render_rays(RadianceField& field, const torch::Tensor& origins,
       out.opacity = a.opacity;
       out.depth = a.depth;
       out.n_samples = a.n;
+      out.n_samples_beyond = a.n_beyond;
       return out;
     }
     torch::Tensor t_far = torch::full({R}, float(s.max_depth));
@@ -258,6 +268,7 @@ NerfRenderResult render_rays_chunked(RadianceField& field, const torch::Tensor& 
     opacity.push_back(r.opacity);
     depth.push_back(r.depth);
     out.n_samples += r.n_samples;
+    out.n_samples_beyond += r.n_samples_beyond;
     out.n_density_samples += r.n_density_samples;
   }
   out.rgb = torch::cat(rgb);

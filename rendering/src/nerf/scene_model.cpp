@@ -24,6 +24,7 @@ std::string to_string(SceneModel model) {
 SceneModel choose_scene_model(SceneModel requested, const CaptureSplit& train) {
   if (requested != SceneModel::automatic) return requested;
   if (train.forward_facing && train.near > 0) return SceneModel::ndc;
+  if (train.aabb_scale == 1) return SceneModel::box;  // instant-ngp: nothing beyond the unit cube
   return train.layout == CaptureLayout::blender ? SceneModel::box : SceneModel::unbounded;
 }
 

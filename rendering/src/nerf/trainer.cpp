@@ -1,5 +1,6 @@
 #include "vc3d/rendering/nerf/trainer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
@@ -36,6 +37,7 @@ torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path
 // atomically.
 void write_archive(const std::filesystem::path& path, RadianceField& field,
                    const OccupancyGrid* grid, std::int64_t steps, const SceneTransform& scene,
+                   const torch::Tensor& appearance,
                    const std::function<void(torch::serialize::OutputArchive&)>& extra) {
   torch::serialize::OutputArchive ar, field_ar;
   ar.write("format", c10::IValue(std::string(kFormat)));
@@ -43,6 +45,7 @@ void write_archive(const std::filesystem::path& path, RadianceField& field,
   ar.write("step", torch::tensor(steps, torch::kLong));
   ar.write("scene_centre", torch::tensor({scene.centre[0], scene.centre[1], scene.centre[2]}, torch::kDouble));
   ar.write("scene_scale", torch::tensor(scene.scale, torch::kDouble));
+  if (appearance.defined()) ar.write("appearance", appearance.detach().clone());
   if (extra) extra(ar);
   field.save(field_ar);
   ar.write("field", field_ar);
@@ -121,12 +124,31 @@ void validate(const TrainOptions& o) {
   common::require(o.batch_size % o.world_size == 0, "TrainOptions.batch_size", o.batch_size,
                   "a multiple of world_size " + std::to_string(o.world_size));
   common::require(o.occupancy_warmup_steps >= 0, "TrainOptions.occupancy_warmup_steps", o.occupancy_warmup_steps, ">= 0");
+  common::require(o.samples_per_step >= 0, "TrainOptions.samples_per_step", double(o.samples_per_step), ">= 0");
+  common::require(o.samples_per_step == 0 || o.world_size == 1, "TrainOptions.samples_per_step",
+                  double(o.samples_per_step), "0 in a data-parallel run (world_size > 1)");
+  common::require(o.appearance_regularization >= 0 && std::isfinite(o.appearance_regularization),
+                  "TrainOptions.appearance_regularization", o.appearance_regularization, ">= 0");
+}
+
+// The appearance maps of `ar` (undefined when it has none), checked against `images` when > 0.
+torch::Tensor read_appearance(torch::serialize::InputArchive& ar, const std::filesystem::path& path,
+                              std::int64_t images) {
+  torch::Tensor maps;
+  if (!ar.try_read("appearance", maps)) return {};
+  if (maps.dim() != 3 || maps.size(1) != 3 || maps.size(2) != 4 || maps.size(0) < 1 ||
+      (images > 0 && maps.size(0) != images))
+    throw InputError(path.string() + ": checkpoint holds appearance maps of shape " +
+                     c10::str(maps.sizes()) + ", expected (" +
+                     (images > 0 ? std::to_string(images) : std::string("V")) + ", 3, 4)");
+  return maps.to(torch::kFloat).contiguous();
 }
 
 NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
                          const std::optional<OccupancyGridOptions>& grid,
                          const TrainOptions& options, torch::Tensor pixels, torch::Tensor origins,
-                         torch::Tensor directions, torch::Tensor background)
+                         torch::Tensor directions, torch::Tensor background,
+                         torch::Tensor image_index)
     : field_(std::move(field)), sampler_(sampler), options_(options) {
   validate(options_);
   validate(sampler_);
@@ -149,8 +171,18 @@ NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSampler
   origins_ = origins.to(torch::kFloat).contiguous();
   directions_ = directions.to(torch::kFloat).contiguous();
   background_ = background.to(torch::kFloat).view({3});
+  if (options_.appearance == AppearanceModel::affine) {
+    if (!image_index.defined() || image_index.dim() != 1 || image_index.size(0) != pixels_.size(0))
+      throw std::invalid_argument("NerfTrainer: appearance 'affine' needs image_index (N) with N = " +
+                                  std::to_string(pixels_.size(0)) + ", the image of each ray");
+    image_index_ = image_index.to(torch::kLong).contiguous();
+    if (image_index_.min().item<std::int64_t>() < 0)
+      throw std::invalid_argument("NerfTrainer: image_index holds a negative image");
+    appearance_ = identity_appearance(image_index_.max().item<std::int64_t>() + 1).requires_grad_(true);
+  }
+  batch_rays_ = options_.batch_size;
   optimizer_ = std::make_unique<torch::optim::Adam>(
-      field_->parameters(), torch::optim::AdamOptions(options_.lr)
+      parameters(), torch::optim::AdamOptions(options_.lr)
                                 .betas({options_.adam_beta1, options_.adam_beta2})
                                 .eps(options_.adam_eps));
 }
@@ -158,6 +190,12 @@ NerfTrainer::NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSampler
 NerfTrainer::~NerfTrainer() = default;
 NerfTrainer::NerfTrainer(NerfTrainer&&) noexcept = default;
 NerfTrainer& NerfTrainer::operator=(NerfTrainer&&) noexcept = default;
+
+std::vector<torch::Tensor> NerfTrainer::parameters() const {
+  std::vector<torch::Tensor> p = field_->parameters();
+  if (appearance_.defined()) p.push_back(appearance_);
+  return p;
+}
 
 double NerfTrainer::learning_rate(std::int64_t step) const {
   if (options_.lr_schedule == LrSchedule::step)
@@ -192,9 +230,10 @@ StepStats NerfTrainer::step() {
   // the occupancy sampler, one per sample for the stratified one), so N processes take the
   // steps one process takes. The hierarchical sampler's two rounds of draws cannot be aligned
   // that way: its processes > 0 draw other (equally distributed) values.
-  const std::int64_t share = options_.batch_size / options_.world_size;
+  const std::int64_t rays = batch_rays_;  // batch_size unless the sample budget chose
+  const std::int64_t share = rays / options_.world_size;
   const std::int64_t begin = share * options_.rank;
-  const auto all = torch::randint(pixels_.size(0), {options_.batch_size}, gen, torch::kLong);
+  const auto all = torch::randint(pixels_.size(0), {rays}, gen, torch::kLong);
   const auto index = options_.world_size == 1 ? all : all.narrow(0, begin, share);
   if (begin > 0) {
     const std::int64_t per_ray = sampler_.type == SamplerType::occupancy ? 1 : sampler_.n_pts_per_ray;
@@ -208,12 +247,20 @@ StepStats NerfTrainer::step() {
   NerfRenderResult r = render_rays(*field_, origins_.index_select(0, index),
                                    directions_.index_select(0, index), sampler_,
                                    grid_ ? &*grid_ : nullptr, background_, true, gen);
-  const auto loss = torch::mse_loss(r.rgb, target);
-  loss.backward();
+  torch::Tensor loss;
+  if (appearance_.defined()) {
+    const auto maps = appearance_.index_select(0, image_index_.index_select(0, index));
+    loss = torch::mse_loss(apply_appearance(r.rgb, maps), target);
+    const auto drift = (appearance_ - identity_appearance(appearance_.size(0))).pow(2).sum();
+    (loss + options_.appearance_regularization / double(appearance_.size(0)) * drift).backward();
+  } else {
+    loss = torch::mse_loss(r.rgb, target);
+    loss.backward();
+  }
   double sync_seconds = 0;
   if (hooks_.after_backward) {
     const auto sync_start = common::Clock::now();
-    hooks_.after_backward(field_->parameters());
+    hooks_.after_backward(parameters());
     sync_seconds = common::seconds_since(sync_start);
   }
   optimizer_->step();
@@ -224,9 +271,16 @@ StepStats NerfTrainer::step() {
   stats.lr = lr;
   stats.n_rays = share;
   stats.n_samples = r.n_samples;
+  stats.n_samples_beyond = r.n_samples_beyond;
   stats.n_density_samples = r.n_density_samples;
   stats.grid_seconds = grid_seconds;
   stats.sync_seconds = sync_seconds;
+  if (options_.samples_per_step > 0) {
+    const double per_ray = std::max(1.0, double(r.n_samples) / double(share));
+    const auto wanted = std::llround(double(options_.samples_per_step) / per_ray);
+    batch_rays_ = std::clamp<std::int64_t>(wanted, std::max(1, options_.batch_size / 16),
+                                           4 * std::int64_t(options_.batch_size));
+  }
   ++step_;
   stats.seconds = common::seconds_since(start);
   elapsed_ += stats.seconds;
@@ -237,7 +291,7 @@ void NerfTrainer::synchronize(
     const std::function<void(std::vector<torch::Tensor>& tensors)>& sync) {
   if (!sync) return;
   torch::NoGradGuard no_grad;
-  std::vector<torch::Tensor> tensors = field_->parameters();
+  std::vector<torch::Tensor> tensors = parameters();
   for (const auto& b : field_->buffers()) tensors.push_back(b);
   if (grid_) tensors.push_back(grid_->estimates().clone());
   sync(tensors);
@@ -245,8 +299,9 @@ void NerfTrainer::synchronize(
 }
 
 void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
-  write_archive(path, *field_, grid(), step_, scene_, [&](torch::serialize::OutputArchive& ar) {
+  write_archive(path, *field_, grid(), step_, scene_, appearance_, [&](torch::serialize::OutputArchive& ar) {
     ar.write("elapsed_seconds", torch::tensor(elapsed_, torch::kDouble));
+    ar.write("batch_rays", torch::tensor(batch_rays_, torch::kLong));
     torch::serialize::OutputArchive optim_ar;
     optimizer_->save(optim_ar);
     ar.write("optimizer", optim_ar);
@@ -254,27 +309,43 @@ void NerfTrainer::save_checkpoint(const std::filesystem::path& path) const {
 }
 
 void NerfTrainer::save_weights(const std::filesystem::path& path) const {
-  save_field_weights(path, *field_, grid_ ? &*grid_ : nullptr, step_, scene_);
+  save_field_weights(path, *field_, grid_ ? &*grid_ : nullptr, step_, scene_, appearance_);
 }
 
 void save_field_weights(const std::filesystem::path& path, RadianceField& field,
                         const OccupancyGrid* grid, std::int64_t steps,
-                        const SceneTransform& transform) {
-  write_archive(path, field, grid, steps, transform, nullptr);
+                        const SceneTransform& transform, const torch::Tensor& appearance) {
+  write_archive(path, field, grid, steps, transform, appearance, nullptr);
 }
 
 void NerfTrainer::load_weights(const std::filesystem::path& path) {
   load_field_checkpoint(path, *field_, grid_ ? &*grid_ : nullptr);
+  auto ar = open_checkpoint(path);
+  load_appearance(ar, path);
+}
+
+void NerfTrainer::load_appearance(torch::serialize::InputArchive& ar, const std::filesystem::path& path) {
+  const torch::Tensor maps = read_appearance(ar, path, appearance_.defined() ? appearance_.size(0) : 0);
+  if (maps.defined() != appearance_.defined())
+    throw InputError(path.string() + ": checkpoint was trained with appearance " +
+                     (maps.defined() ? "affine" : "off") + ", the config asks for " +
+                     to_string(options_.appearance));
+  if (maps.defined()) {
+    torch::NoGradGuard no_grad;
+    appearance_.copy_(maps);
+  }
 }
 
 void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
   auto ar = open_checkpoint(path);
   read_field(ar, path, *field_, grid_ ? &*grid_ : nullptr);
   scene_ = read_scene(ar, path);
+  load_appearance(ar, path);
   try {
-    torch::Tensor step, elapsed;
+    torch::Tensor step, elapsed, batch;
     ar.read("step", step);
     ar.read("elapsed_seconds", elapsed);
+    if (ar.try_read("batch_rays", batch)) batch_rays_ = batch.item<std::int64_t>();
     torch::serialize::InputArchive optim_ar;
     ar.read("optimizer", optim_ar);
     optimizer_->load(optim_ar);
@@ -284,6 +355,11 @@ void NerfTrainer::load_checkpoint(const std::filesystem::path& path) {
     throw InputError(path.string() + ": corrupt checkpoint (" +
                              std::string(e.what_without_backtrace()).substr(0, 160) + ")");
   }
+}
+
+torch::Tensor checkpoint_appearance(const std::filesystem::path& path) {
+  auto ar = open_checkpoint(path);
+  return read_appearance(ar, path, 0);
 }
 
 SceneTransform checkpoint_scene_transform(const std::filesystem::path& path) {

@@ -24,10 +24,15 @@ void validate(const TrainingLoopOptions& o) {
 
 double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int64_t chunk) {
   double sum = 0;
-  for (std::size_t v = 0; v < views.cameras.size(); ++v)
-    sum += psnr(render_image(trainer.field(), views.cameras[v], trainer.sampler(), trainer.grid(),
-                             trainer.background(), chunk).rgb,
-                views.images[v]);
+  // Views without maps of their own are rendered with the mean of the training images' maps.
+  const torch::Tensor map =
+      trainer.appearance().defined() ? mean_appearance(trainer.appearance().detach()) : torch::Tensor();
+  for (std::size_t v = 0; v < views.cameras.size(); ++v) {
+    torch::Tensor rgb = render_image(trainer.field(), views.cameras[v], trainer.sampler(),
+                                     trainer.grid(), trainer.background(), chunk).rgb;
+    if (map.defined()) rgb = apply_appearance(rgb.reshape({-1, 3}), map).view(rgb.sizes());
+    sum += psnr(rgb, views.images[v]);
+  }
   trainer.field().train();
   return sum / double(views.cameras.size());
 }
@@ -77,6 +82,8 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
     summary.sync_seconds += st.sync_seconds;
     acc.loss += st.loss;
     acc.samples_per_ray += double(st.n_samples) / st.n_rays;
+    acc.samples_beyond_per_ray += double(st.n_samples_beyond) / st.n_rays;
+    acc.rays_per_step += double(st.n_rays);
     acc.density_samples_per_ray += double(st.n_density_samples) / st.n_rays;
     ++acc_n;
     const std::int64_t k = trainer.steps_done();
@@ -88,6 +95,8 @@ TrainingSummary run_training(NerfTrainer& trainer, const std::filesystem::path& 
       report.loss = acc.loss / acc_n;
       report.lr = st.lr;
       report.samples_per_ray = acc.samples_per_ray / acc_n;
+      report.samples_beyond_per_ray = acc.samples_beyond_per_ray / acc_n;
+      report.rays_per_step = acc.rays_per_step / acc_n;
       report.density_samples_per_ray = acc.density_samples_per_ray / acc_n;
       if (trainer.grid()) report.occupancy = trainer.grid()->occupancy();
       if (k % options.validate_every == 0 && validation)

@@ -1,7 +1,9 @@
 #pragma once
 // vc3d's NeRF: everything under vc3d/rendering/nerf/. See docs/nerf.md.
 
+#include "vc3d/rendering/nerf/appearance.h"
 #include "vc3d/rendering/nerf/blender_dataset.h"
+#include "vc3d/rendering/nerf/camera_paths.h"
 #include "vc3d/rendering/nerf/capture_dataset.h"
 #include "vc3d/rendering/nerf/colmap_model.h"
 #include "vc3d/rendering/nerf/fields.h"

@@ -84,6 +84,7 @@ struct CaptureSplit {
   double near = 0, far = 0;  // field units: LLFF's nearest near and farthest far bound of the
                              // split's views (0 when the layout has no bounds)
   bool forward_facing = false;  // the split's cameras look one way (is_forward_facing)
+  double aabb_scale = 0;  // instant-ngp's aabb_scale when its transforms.json gives one (else 0)
 };
 
 /// The transform load_capture_split applies to every split of `root` (options.transform when

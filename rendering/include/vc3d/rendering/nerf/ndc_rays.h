@@ -45,6 +45,13 @@ NdcSpace fit_ndc_space(const torch::Tensor& camera_to_world, double focal_x, dou
 std::vector<torch::Tensor> ndc_rays(const torch::Tensor& origins, const torch::Tensor& directions,
                                     const NdcSpace& ndc);
 
+/// World points (N, 3) of NDC points (N, 3) of `ndc` (enabled), z' in [-1, 1): the inverse of
+/// the point map behind ndc_rays, p' = (-fx x / z, -fy y / z, 1 + 2 near / z) in the reference
+/// frame, so z = 2 near / (z' - 1), x = -x' z / fx, y = -y' z / fy, then to the world. z' -> 1 is
+/// infinitely far: callers clip. Input dtype kept. Throws std::invalid_argument when not
+/// enabled; TORCH_CHECKs shapes and z' < 1.
+torch::Tensor ndc_to_world(const torch::Tensor& points, const NdcSpace& ndc);
+
 /// Whether cameras camera_to_world (V, 4, 4) look one way: every view axis within
 /// `max_angle_deg` of the mean view axis (forward-facing captures such as LLFF's), as opposed to
 /// cameras around an object (360 degrees).

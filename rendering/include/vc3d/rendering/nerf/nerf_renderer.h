@@ -67,6 +67,8 @@ struct NerfRenderResult {
   torch::Tensor depth;    // (R) expected distance, sum w_i t_i (background contributes 0); in
                           // NDC t in [0, 1] when the sampler's ndc is enabled
   std::int64_t n_samples = 0;          // samples evaluated with colour (with gradient in training)
+  std::int64_t n_samples_beyond = 0;   // of them, beyond the foreground |x|_inf > 1 (contracted
+                                       // scenes, NerfSamplerOptions::contract; else 0)
   std::int64_t n_density_samples = 0;  // extra density-only evaluations (early-stop pass, coarse)
 };
 

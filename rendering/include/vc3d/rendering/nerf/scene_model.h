@@ -12,7 +12,8 @@
 //   rays marched to max_depth with steps growing as cone_angle * t, so what lies beyond the
 //   foreground is modelled at a resolution falling with its distance.
 // "auto": ndc for a forward-facing capture whose near bound is known (LLFF); box for the Blender
-// layout (synthetic renders on a plain background); unbounded for any other capture.
+// layout (synthetic renders on a plain background) and for an instant-ngp capture of aabb_scale 1
+// (its scene ends at the unit cube); unbounded for any other capture.
 #include <optional>
 #include <string>
 

@@ -30,8 +30,10 @@ enum class PoseNormalization {
             // becomes NormalizationOptions::points_half_extent
   bounds,   // LLFF's near/far bounds (NeRF's forward-facing convention): centre the mean camera
             // centre, scale such that 0.75 x the nearest near bound becomes 1 (the NDC near plane)
-  automatic,  // "auto": bounds for LLFF captures, points when the capture has 3D points, else
-              // cameras; none for Blender
+  automatic,  // "auto": bounds for LLFF captures; instant-ngp's frame for a transforms.json
+              // that gives aabb_scale, scale or offset (its unit cube [0, 1]^3 becomes the
+              // foreground [-1, 1]^3); points when the capture has 3D points, else cameras;
+              // none for Blender
 };
 
 /// "none", "cameras", "points", "bounds" or "auto". Throws std::invalid_argument listing them.

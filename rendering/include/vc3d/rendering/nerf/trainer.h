@@ -17,6 +17,7 @@
 
 #include <torch/types.h>
 
+#include "vc3d/rendering/nerf/appearance.h"
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/memory_estimate.h"
 #include "vc3d/rendering/nerf/nerf_renderer.h"
@@ -25,6 +26,9 @@
 
 namespace torch::optim {
 class Adam;  // <torch/optim/adam.h>, included by trainer.cpp only
+}
+namespace torch::serialize {
+class InputArchive;  // <torch/serialize/input-archive.h>, included by trainer.cpp only
 }
 
 namespace vc3d::rendering::nerf {
@@ -56,6 +60,16 @@ struct TrainOptions {
   int world_size = 1;                    // processes sharing a step; each trains on its slice
                                          // of batch_size / world_size rays (batch_size a
                                          // multiple of it) of the step's batch
+  // A sample budget (instant-ngp's and nerfacc's): > 0, the rays of a step adapt so that it
+  // evaluates about this many samples with gradient: batch_size rays at the first step, then
+  // samples_per_step / (the last step's samples per ray), within [batch_size / 16,
+  // 4 batch_size]. A fog of untrained density costs hundreds of samples a ray in an unbounded
+  // scene and a few once the occupancy grid has learnt where space is empty; the budget keeps
+  // every step's cost near the same. 0: batch_size rays every step. Needs world_size 1.
+  std::int64_t samples_per_step = 0;     // >= 0
+  AppearanceModel appearance = AppearanceModel::off;  // per-image colour maps (appearance.h)
+  double appearance_regularization = 1e-3;  // affine: weight of mean_i |M_i - [I | 0]|^2 in the
+                                            // loss (fixes the maps' mean to the identity), >= 0
 };
 
 /// Per-step callbacks of NerfTrainer::step() for data-parallel training; each may be empty.
@@ -81,8 +95,9 @@ struct StepStats {
   double loss = 0;               // MSE on the batch
   double psnr = 0;               // -10 log10(loss)
   double lr = 0;                 // learning rate used
-  std::int64_t n_rays = 0;
+  std::int64_t n_rays = 0;             // rays of this process's batch
   std::int64_t n_samples = 0;          // samples evaluated with gradient
+  std::int64_t n_samples_beyond = 0;   // of them, beyond the foreground (contracted scenes)
   std::int64_t n_density_samples = 0;  // density-only samples (early-stop pass, coarse pass)
   double seconds = 0;            // wall time of the step (grid update included)
   double grid_seconds = 0;       // of which the occupancy-grid refresh (0 on steps without one)
@@ -93,13 +108,15 @@ struct StepStats {
 class NerfTrainer {
  public:
   /// pixels (N, 3) target colours, origins (N, 3) and unit directions (N, 3): all training rays,
-  /// float32, world frame. `grid` set for the "occupancy" sampler. Throws std::invalid_argument,
-  /// and vc3d::InputError when a step's estimated memory (estimate_training_memory of this
-  /// process's batch_size / world_size rays) exceeds the available memory.
+  /// float32, world frame. `grid` set for the "occupancy" sampler. image_index (N) int64: the
+  /// training image of each ray, in [0, V), needed for options.appearance = affine (V maps).
+  /// Throws std::invalid_argument, and vc3d::InputError when a step's estimated memory
+  /// (estimate_training_memory of this process's batch_size / world_size rays) exceeds the
+  /// available memory.
   NerfTrainer(std::shared_ptr<RadianceField> field, const NerfSamplerOptions& sampler,
               const std::optional<OccupancyGridOptions>& grid, const TrainOptions& options,
               torch::Tensor pixels, torch::Tensor origins, torch::Tensor directions,
-              torch::Tensor background);
+              torch::Tensor background, torch::Tensor image_index = {});
   ~NerfTrainer();
   NerfTrainer(NerfTrainer&&) noexcept;
   NerfTrainer& operator=(NerfTrainer&&) noexcept;
@@ -119,6 +136,13 @@ class NerfTrainer {
   /// Training wall time accumulated over step() calls, checkpoints included (seconds).
   double elapsed_seconds() const { return elapsed_; }
   RadianceField& field() { return *field_; }
+  /// The per-image colour maps (V, 3, 4) of options.appearance = affine, undefined when off.
+  const torch::Tensor& appearance() const { return appearance_; }
+  /// Everything the optimiser updates: the field's parameters, then the appearance maps.
+  std::vector<torch::Tensor> parameters() const;
+  /// Rays of the next step's batch (all processes together): batch_size, or what the sample
+  /// budget chose.
+  std::int64_t batch_rays() const { return batch_rays_; }
   std::shared_ptr<RadianceField> field_ptr() const { return field_; }
   const OccupancyGrid* grid() const { return grid_ ? &*grid_ : nullptr; }
   const NerfSamplerOptions& sampler() const { return sampler_; }
@@ -136,7 +160,7 @@ class NerfTrainer {
   /// Writes the whole state to `path` atomically (field, optimiser, grid, step, elapsed time,
   /// scene transform).
   void save_checkpoint(const std::filesystem::path& path) const;
-  /// Writes only what rendering needs (field, grid, step) to `path` atomically: the shipped
+  /// Writes only what rendering needs (field, grid, step, appearance maps) to `path` atomically: the shipped
   /// weights. load_field_checkpoint() reads it; load_checkpoint() does not (no optimiser).
   void save_weights(const std::filesystem::path& path) const;
   /// Loads field and occupancy grid from a weights file or checkpoint; the optimiser and step
@@ -153,19 +177,24 @@ class NerfTrainer {
   NerfSamplerOptions sampler_;
   std::optional<OccupancyGrid> grid_;
   TrainOptions options_;
-  torch::Tensor pixels_, origins_, directions_, background_;
+  torch::Tensor pixels_, origins_, directions_, background_, image_index_, appearance_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::int64_t batch_rays_ = 0;
+  // Reads the maps of a checkpoint into appearance_; throws when off/affine do not match.
+  void load_appearance(torch::serialize::InputArchive& ar, const std::filesystem::path& path);
   StepHooks hooks_;
   SceneTransform scene_;
   std::int64_t step_ = 0;
   double elapsed_ = 0;
 };
 
-/// Writes the field, the occupancy grid (when given) and `steps` as a weights file readable by
-/// load_field_checkpoint() (what NerfTrainer::save_weights writes), atomically.
+/// Writes the field, the occupancy grid (when given), `steps` and the appearance maps (when
+/// defined) as a weights file readable by load_field_checkpoint() (what NerfTrainer::save_weights
+/// writes), atomically.
 void save_field_weights(const std::filesystem::path& path, RadianceField& field,
                         const OccupancyGrid* grid, std::int64_t steps,
-                        const SceneTransform& transform = {});
+                        const SceneTransform& transform = {},
+                        const torch::Tensor& appearance = {});
 
 /// Loads the field (and, when `grid` is given, the occupancy grid) of a checkpoint written by
 /// NerfTrainer::save_checkpoint: for rendering and evaluation. Throws std::runtime_error naming
@@ -175,6 +204,10 @@ void save_field_weights(const std::filesystem::path& path, RadianceField& field,
 /// files written before transforms were saved (the shipped lego weights).
 std::int64_t load_field_checkpoint(const std::filesystem::path& path, RadianceField& field,
                                    OccupancyGrid* grid, SceneTransform* transform = nullptr);
+
+/// The appearance maps (V, 3, 4) saved in a checkpoint or weights file, undefined when it has
+/// none (trained with appearance off). Throws vc3d::InputError like checkpoint_scene_transform.
+torch::Tensor checkpoint_appearance(const std::filesystem::path& path);
 
 /// The scene transform saved in a checkpoint or weights file (the identity when it has none).
 /// Throws vc3d::InputError naming the path when the file is not a vc3d-nerf checkpoint or its

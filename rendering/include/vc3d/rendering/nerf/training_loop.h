@@ -38,6 +38,8 @@ struct TrainingProgress {
   double elapsed_s = 0;                   // training wall time so far (seconds)
   double loss = 0, lr = 0;                // mean batch MSE, learning rate of the last step
   double samples_per_ray = 0;             // samples evaluated with gradient per ray
+  double samples_beyond_per_ray = 0;      // of them, beyond the foreground (contracted scenes)
+  double rays_per_step = 0;               // rays of this process's batches
   double density_samples_per_ray = 0;     // density-only samples per ray
   std::optional<double> occupancy;        // fraction of occupied cells (with a grid)
   std::optional<double> val_psnr;         // mean validation PSNR in dB (on validation steps)
@@ -70,7 +72,8 @@ struct TrainingHooks {
 };
 
 /// Mean PSNR (dB) of the field's renders of `views` (render_rays_chunked with the trainer's
-/// sampler, grid and background) against their images. Leaves the field in training mode.
+/// sampler, grid and background; with appearance maps, the mean map applied) against their
+/// images. Leaves the field in training mode.
 double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int64_t chunk);
 
 /// Trains from the trainer's current step (0, or where load_checkpoint left it) to max_steps or
