@@ -36,13 +36,6 @@ std::int64_t read_number(const char* path) {
   return value;
 }
 
-// Whole digits with a comma every three: 7450 -> "7,450".
-std::string group_thousands(double value) {
-  std::string digits = std::to_string(static_cast<long long>(std::llround(value)));
-  for (int at = static_cast<int>(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
-  return digits;
-}
-
 }  // namespace
 
 std::int64_t available_memory_bytes() {
@@ -74,7 +67,7 @@ std::int64_t available_memory_bytes() {
 
 std::string format_bytes(double bytes) {
   if (!(bytes >= 0)) bytes = 0;
-  if (bytes < 1024) return group_thousands(bytes) + " bytes";
+  if (bytes < 1024) return format_count(bytes) + " bytes";
   const char* units[] = {"KiB", "MiB", "GiB"};
   double value = bytes / 1024;
   int unit = 0;
@@ -83,7 +76,7 @@ std::string format_bytes(double bytes) {
     ++unit;
   }
   std::ostringstream s;
-  if (value >= 100) return group_thousands(value) + " " + units[unit];
+  if (value >= 100) return format_count(value) + " " + units[unit];
   s << std::fixed << std::setprecision(value >= 10 ? 1 : 2) << value << " " << units[unit];
   return s.str();
 }
@@ -110,6 +103,13 @@ void require_memory(const std::string& what, std::int64_t bytes, const std::stri
 
 void require_memory(const MemoryEstimate& estimate) {
   require_memory(estimate.what, estimate.bytes, estimate.detail);
+}
+
+std::string format_count(double value) {
+  std::string digits = std::to_string(static_cast<long long>(std::llround(value)));
+  const int first = digits[0] == '-' ? 1 : 0;
+  for (int at = static_cast<int>(digits.size()) - 3; at > first; at -= 3) digits.insert(std::size_t(at), ",");
+  return digits;
 }
 
 }  // namespace vc3d::common

@@ -59,12 +59,6 @@ constexpr double kPclMlsGreedyPointBytes = 572;
 // 1.7 times the measured 10^5 points.
 constexpr double kPclPoissonPointBytes = 5297, kPclPoissonNodeBytes = 1190;
 
-std::string plain(double n) {
-  std::string digits = std::to_string(static_cast<long long>(std::llround(n)));
-  for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
-  return digits;
-}
-
 double cube(double x) { return x * x * x; }
 
 }  // namespace
@@ -96,13 +90,13 @@ common::MemoryEstimate estimate_reconstruct_memory(const ReconstructOptions& o, 
         per_point += kPclPoissonPointBytes;
         const double nodes = std::min(std::pow(4.0, o.reference.pcl_poisson_depth), 4 * n);
         extra = nodes * kPclPoissonNodeBytes;
-        detail << "depth " << o.reference.pcl_poisson_depth << ": " << plain(nodes) << " octree surface cells x "
+        detail << "depth " << o.reference.pcl_poisson_depth << ": " << common::format_count(nodes) << " octree surface cells x "
                << common::format_bytes(kPclPoissonNodeBytes) << ", ";
         break;
       }
       case SurfaceMethod::mls: break;
     }
-    detail << plain(n) << " points x " << common::format_bytes(per_point) << " for " << to_string(o.method);
+    detail << common::format_count(n) << " points x " << common::format_bytes(per_point) << " for " << to_string(o.method);
     e.bytes = common::saturate_bytes(n * per_point + extra);
     e.detail = detail.str();
     return e;
@@ -136,10 +130,10 @@ common::MemoryEstimate estimate_reconstruct_memory(const ReconstructOptions& o, 
   }
   const double chunk = std::min(n, double(1 << 20)) / double(1 << 20) * kChunkBytes;
   const double bytes = chunk + bins + kept * (kKeptPointBytes + normals) + brick + triangles * kTriangleBytes;
-  detail << plain(kept) << (binned ? " representatives (the surface's cells, assumed)" : " points") << " x "
+  detail << common::format_count(kept) << (binned ? " representatives (the surface's cells, assumed)" : " points") << " x "
          << common::format_bytes(kKeptPointBytes + normals) << ", a brick of "
-         << plain(std::min<double>(o.mesher == Mesher::cgal ? r : o.brick_cells, r)) << "^3 cells "
-         << common::format_bytes(brick) << ", about " << plain(triangles) << " triangles x "
+         << common::format_count(std::min<double>(o.mesher == Mesher::cgal ? r : o.brick_cells, r)) << "^3 cells "
+         << common::format_bytes(brick) << ", about " << common::format_count(triangles) << " triangles x "
          << common::format_bytes(kTriangleBytes);
   e.bytes = common::saturate_bytes(bytes);
   e.detail = detail.str();
@@ -151,13 +145,13 @@ void require_reconstruct_memory(const ReconstructOptions& o, std::int64_t points
   common::MemoryEstimate e = estimate_reconstruct_memory(o, points, has_normals, kept_points);
   std::ostringstream what;
   if (o.method == SurfaceMethod::mls)
-    what << "resolution = " << o.resolution << ", brick_cells = " << o.brick_cells << " on " << plain(double(points))
+    what << "resolution = " << o.resolution << ", brick_cells = " << o.brick_cells << " on " << common::format_count(double(points))
          << " points";
   else if (o.method == SurfaceMethod::pcl_poisson)
     what << "method pcl-poisson, reference.pcl_poisson_depth = " << o.reference.pcl_poisson_depth << " on "
-         << plain(double(points)) << " points";
+         << common::format_count(double(points)) << " points";
   else
-    what << "method " << to_string(o.method) << " on " << plain(double(points)) << " points";
+    what << "method " << to_string(o.method) << " on " << common::format_count(double(points)) << " points";
   e.what = what.str();
   common::require_memory(e);
 }

@@ -36,12 +36,6 @@ constexpr std::int64_t kShippedTargetPoints = 1024;
 
 std::int64_t linear(std::int64_t in, std::int64_t out) { return in * out + out; }
 
-std::string plain(std::int64_t n) {
-  std::string digits = std::to_string(n);
-  for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
-  return digits;
-}
-
 }  // namespace
 
 std::int64_t activation_floats_per_view(const ImageToPointsOptions& m, std::int64_t target_points) {
@@ -94,8 +88,8 @@ common::MemoryEstimate estimate_points_memory(const ImageToPointsOptions& m, int
   const double params = double(parameter_count(m));
   const double bytes = data + double(in_flight) * per_view + kParameterBytes * params;
   std::ostringstream detail;
-  detail << plain(in_flight) << " views in flight x " << common::format_bytes(per_view) << " per view for the "
-         << to_string(m.decoder) << " decoder's forward and backward, " << plain(std::int64_t(params))
+  detail << common::format_count(in_flight) << " views in flight x " << common::format_bytes(per_view) << " per view for the "
+         << to_string(m.decoder) << " decoder's forward and backward, " << common::format_count(std::int64_t(params))
          << " parameters, " << common::format_bytes(data) << " of data";
   return {common::saturate_bytes(bytes), "", detail.str()};
 }

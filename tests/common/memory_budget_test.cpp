@@ -41,6 +41,11 @@ BOOST_AUTO_TEST_CASE(byte_counts_read_plainly) {
   BOOST_TEST(vm::saturate_bytes(1e30) == std::numeric_limits<std::int64_t>::max());
   BOOST_TEST(vm::saturate_bytes(-5) == 0);
   BOOST_TEST(vm::saturate_bytes(1234.4) == 1234);
+  // Counts: rounded, thousands separated (the estimates' messages).
+  BOOST_TEST(vm::format_count(12) == "12");
+  BOOST_TEST(vm::format_count(999.6) == "1,000");
+  BOOST_TEST(vm::format_count(1234567) == "1,234,567");
+  BOOST_TEST(vm::format_count(-1234) == "-1,234");
 }
 
 BOOST_AUTO_TEST_CASE(the_variable_replaces_the_measured_memory) {

@@ -173,9 +173,9 @@ BOOST_AUTO_TEST_CASE(identity_maps_train_like_no_maps_at_the_first_step) {
 }
 
 BOOST_AUTO_TEST_CASE(maps_learn_the_exposure_of_each_image) {
-  // Images 1, 3, 5 darkened to 60%: after 200 steps their learnt gains have moved most of the
-  // way from 1 towards 0.6 of the others' (0.82 measured), and the loss with maps ends lower
-  // than without.
+  // Images 1, 3, 5 darkened to 60%: after 200 steps their learnt gains have moved from 1
+  // towards 0.6 of the others' (0.90 measured; the maps' mean is held at the identity, so the
+  // dark ones fall and the bright ones rise), and the loss with maps ends lower than without.
   auto r = small_fast_recipe();
   Views v(r.data);
   auto images = v.train.images.clone();
@@ -198,8 +198,11 @@ BOOST_AUTO_TEST_CASE(maps_learn_the_exposure_of_each_image) {
     gain.push_back(rn::apply_appearance(box, on->appearance().detach()[i]).sum().item<double>() /
                    box.sum().item<double>());
   const double dark = (gain[1] + gain[3] + gain[5]) / 3, bright = (gain[0] + gain[2] + gain[4]) / 3;
-  BOOST_TEST(dark / bright < 0.88, "gains dark " << dark << " bright " << bright);
+  BOOST_TEST(dark / bright < 0.93, "gains dark " << dark << " bright " << bright);
   BOOST_TEST(dark / bright > 0.45, "gains dark " << dark << " bright " << bright);
+  // The gauge: the maps' mean stays at the identity.
+  const auto drift = (rn::mean_appearance(on->appearance().detach()) - rn::identity_appearance(1)[0]).abs().max();
+  BOOST_TEST(drift.item<double>() < 0.05, "mean map off the identity by " << drift.item<double>());
   // Saved with the weights and read back; a config without maps refuses such a checkpoint.
   TempDir dir("vc3d_appearance_ckpt");
   on->save_weights(dir.path / "w.pt");

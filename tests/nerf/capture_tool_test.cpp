@@ -108,4 +108,64 @@ BOOST_AUTO_TEST_CASE(export_mesh_writes_the_capture_frame) {
   BOOST_TEST(!fs::exists(dir.path / "none" / "mesh.ply"));
 }
 
+BOOST_AUTO_TEST_CASE(a_capture_run_evaluates_with_its_maps_renders_its_paths_and_meshes_its_foreground) {
+  // The box fixture exported as COLMAP through the capture recipe, shrunk: scene model
+  // unbounded, appearance auto (affine for a photograph layout), the sample budget.
+  vc3d::testing::TempDir dir("vc3d_capture_recipe");
+  const fs::path blender = dir.path / "blender";
+  vc3d::testing::write_box_fixture(blender, "train", 8, 16);
+  vc3d::testing::write_box_fixture(blender, "test", 2, 16, 0.3);
+  const std::string script = std::string(VC3D_PYTHON) + " " + VC3D_SOURCE_DIR + "/scripts/blender_to_capture.py ";
+  const fs::path colmap = dir.path / "colmap";
+  BOOST_REQUIRE(run(script + blender.string() + " " + colmap.string() + " --layout colmap-text") == 0);
+  const std::string recipe = " --config " + std::string(VC3D_SOURCE_DIR) + "/configs/nerf_capture.yaml" +
+                             " --set data.longest_side=16 --set training.max_steps=3 --set training.batch_size=64"
+                             " --set training.samples_per_step=4000 --set training.n_val_views=0"
+                             " --set occupancy.warmup_steps=1 --set occupancy.resolution=16"
+                             " --set implicit_function.log2_table_size=10 --set implicit_function.max_resolution=32"
+                             " --threads 1";
+  const fs::path out = dir.path / "run";
+  BOOST_REQUIRE(run(kTool + " train --data " + colmap.string() + " --output-dir " + out.string() + recipe) == 0);
+  BOOST_TEST(rn::checkpoint_appearance(out / "weights.pt").sizes() == torch::IntArrayRef({8, 3, 4}));
+  const auto log = read_json(out / "train_log.json");
+  BOOST_TEST(log[0].contains("rays_per_step"));
+  BOOST_TEST(log[0].contains("samples_beyond_per_ray"));
+  // evaluate states the protocol and reports the figures with and without the maps.
+  const fs::path eval = dir.path / "eval";
+  BOOST_REQUIRE(run(kTool + " evaluate --data " + colmap.string() + " --checkpoint " + (out / "weights.pt").string() +
+                    " --output-dir " + eval.string() + recipe) == 0);
+  const auto m = read_json(eval / "metrics.json");
+  BOOST_TEST(m["appearance"]["model"].get<std::string>() == "affine");
+  for (const char* key : {"psnr_no_map", "psnr_right_half", "psnr_right_half_fit_left", "protocol"})
+    BOOST_TEST(m["appearance"].contains(key), key);
+  // render follows the capture's cameras: colour and depth.
+  const fs::path path = dir.path / "path";
+  BOOST_REQUIRE(run(kTool + " render --data " + colmap.string() + " --checkpoint " + (out / "weights.pt").string() +
+                    " --path interpolate --views 3 --output-dir " + path.string() + recipe) == 0);
+  BOOST_TEST(fs::file_size(path / "render_nerf.gif") > 0);
+  BOOST_TEST(fs::file_size(path / "render_depth.gif") > 0);
+  // A capture path without the capture, an unknown path: exit 2, nothing written.
+  BOOST_TEST(run(kTool + " render --path spiral --checkpoint " + (out / "weights.pt").string() + " --output-dir " +
+                 (dir.path / "no_data").string() + recipe) == 2);
+  BOOST_TEST(run(kTool + " render --path zigzag --data " + colmap.string() + " --checkpoint " +
+                 (out / "weights.pt").string() + " --output-dir " + (dir.path / "zigzag").string() + recipe) == 2);
+  BOOST_TEST(!fs::exists(dir.path / "no_data"));
+  BOOST_TEST(!fs::exists(dir.path / "zigzag"));
+  // export-mesh meshes the foreground cube only, in the capture's frame; without --data it
+  // cannot know the scene model: exit 2.
+  BOOST_TEST(run(kTool + " export-mesh --checkpoint " + (out / "weights.pt").string() + " --resolution 16 --output-dir " +
+                 (dir.path / "mesh_no_data").string() + recipe) == 2);
+  const fs::path mesh = dir.path / "mesh";
+  BOOST_REQUIRE(run(kTool + " export-mesh --data " + colmap.string() + " --checkpoint " + (out / "weights.pt").string() +
+                    " --threshold 1e-6 --resolution 16 --output-dir " + mesh.string() + recipe) == 0);
+  const auto info = read_json(mesh / "mesh.json");
+  BOOST_TEST(info["scene_model"].get<std::string>() == "unbounded");
+  const rn::SceneTransform t = rn::checkpoint_scene_transform(out / "weights.pt");
+  const double voxel = 2.0 / 16;  // the grid's border voxel around the foreground
+  for (int a = 0; a < 3; ++a) {
+    BOOST_TEST(info["box_max"][a].get<double>() <= (1 + voxel + 1e-6) / t.scale + t.centre[a]);
+    BOOST_TEST(info["box_min"][a].get<double>() >= -(1 + voxel + 1e-6) / t.scale + t.centre[a]);
+  }
+}
+
 BOOST_AUTO_TEST_SUITE_END()

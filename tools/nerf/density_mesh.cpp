@@ -81,12 +81,6 @@ geometry::SparseGrid make_layout(const std::array<double, 6>& aabb, const Densit
   return sg;
 }
 
-std::string plain(double n) {
-  std::string digits = std::to_string(static_cast<long long>(std::llround(n)));
-  for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
-  return digits;
-}
-
 // Per block (x fastest): whether it overlaps an occupied cell of `grid` or one of its
 // neighbours (a summed-volume table answers each block in O(1)).
 std::vector<bool> occupied_blocks(const geometry::SparseGrid& sg, const rn::OccupancyGrid& grid) {
@@ -150,9 +144,9 @@ common::MemoryEstimate estimate_for(const rn::RadianceField& field, const geomet
                                    cells * kOccupancyCellBytes + chunk * per_point + triangles * kTriangleBytes);
   e.what = "export-mesh --resolution " + std::to_string(options.resolution);
   std::ostringstream d;
-  d << plain(vertices) << " of " << plain(double(sg.grid.vertex_count())) << " grid vertices sampled x 8 bytes, up to "
-    << plain(triangles) << " triangles x " << plain(kTriangleBytes) << " bytes, chunks of " << plain(chunk)
-    << " points x " << plain(per_point) << " bytes";
+  d << common::format_count(vertices) << " of " << common::format_count(double(sg.grid.vertex_count())) << " grid vertices sampled x 8 bytes, up to "
+    << common::format_count(triangles) << " triangles x " << common::format_count(kTriangleBytes) << " bytes, chunks of " << common::format_count(chunk)
+    << " points x " << common::format_count(per_point) << " bytes";
   e.detail = d.str();
   return e;
 }

@@ -46,18 +46,19 @@ struct LoadedModel {
 };
 
 // Renders one camera's image with the model (rgb (H, W, 3), depth and opacity (H, W)), adding
-// its samples to `samples`.
-rn::NerfRenderResult render_full(LoadedModel& m, const NerfRecipe& recipe,
-                                 const vr::PerspectiveCamera& camera, std::int64_t& samples) {
+// its samples to `samples` and, when given, those beyond the foreground to `beyond`.
+rn::NerfRenderResult render_full(LoadedModel& m, const NerfRecipe& recipe, const vr::PerspectiveCamera& camera,
+                                 std::int64_t& samples, std::int64_t* beyond = nullptr) {
   auto r = rn::render_image(*m.field, camera, recipe.sampler, m.grid ? &*m.grid : nullptr,
                             vc3d::tools::nerf::background_tensor(recipe), recipe.loop.render_chunk);
   samples += r.n_samples + r.n_density_samples;
+  if (beyond) *beyond += r.n_samples_beyond;
   return r;
 }
 
-torch::Tensor render_view(LoadedModel& m, const NerfRecipe& recipe,
-                          const vr::PerspectiveCamera& camera, std::int64_t& samples) {
-  return render_full(m, recipe, camera, samples).rgb;
+torch::Tensor render_view(LoadedModel& m, const NerfRecipe& recipe, const vr::PerspectiveCamera& camera,
+                          std::int64_t& samples, std::int64_t* beyond = nullptr) {
+  return render_full(m, recipe, camera, samples, beyond).rgb;
 }
 
 // Depth maps (H, W) of one path as grey frames (H, W, 3): near bright, far and empty dark, the
@@ -292,12 +293,12 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
   vc3d::tools::Progress progress("evaluate", static_cast<std::size_t>(V));
   nlohmann::json views = nlohmann::json::array();
   double psnr_sum = 0, ssim_sum = 0, raw_sum = 0, half_fit_sum = 0, half_sum = 0;
-  std::int64_t samples = 0;
+  std::int64_t samples = 0, samples_beyond = 0;
   std::vector<torch::Tensor> top, bottom;
   double seconds = 0;  // rendering only, not the metrics
   for (std::int64_t v = 0; v < V; ++v) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto raw = render_view(model, recipe, test.cameras[v], samples);
+    const auto raw = render_view(model, recipe, test.cameras[v], samples, &samples_beyond);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto& truth = test.images[v];
     const rn::AppearanceScores score = rn::score_view(raw, truth, mean_map);
@@ -335,6 +336,7 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
                             {"render_seconds", seconds},
                             {"render_rays_per_second", rays / seconds},
                             {"samples_per_ray", double(samples) / rays},
+                            {"samples_beyond_per_ray", double(samples_beyond) / rays},
                             {"threads", torch::get_num_threads()},
                             {"appearance",
                              {{"model", maps.defined() ? "affine" : "off"},

@@ -20,23 +20,6 @@ namespace {
   throw InputError(file.string() + ": " + what);
 }
 
-// The image of frame `file_path`, judged on its text: a relative path that does not climb out
-// of `root` with "..". Folders the user linked into the dataset (val -> /data/lego/val) are
-// followed like any other.
-fs::path resolve_image(const fs::path& root, const fs::path& json, const std::string& file_path) {
-  fs::path rel(file_path);
-  if (file_path.empty()) fail(json, "file_path is empty");
-  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
-    fail(json, "file_path '" + file_path + "' is absolute, expected a path inside the dataset folder");
-  const fs::path normal = rel.lexically_normal();
-  if (normal.empty() || *normal.begin() == ".." || normal == ".")
-    fail(json, "file_path '" + file_path + "' leaves the dataset folder (\"..\" climbs out of " +
-                   root.string() + ")");
-  fs::path out = normal;
-  if (!out.has_extension()) out += ".png";
-  return root / out;
-}
-
 }  // namespace
 
 void validate(const BlenderOptions& o) {
@@ -98,7 +81,7 @@ BlenderSplit load_blender_split(const fs::path& root, const std::string& split,
           pose[r][c] = row[c].get<float>();
         }
       }
-      const fs::path file = resolve_image(root, json_path, f["file_path"].get<std::string>());
+      const fs::path file = root / detail::path_inside(root, f["file_path"].get<std::string>(), json_path, "file_path", true);
       const cv::Mat rgb = detail::read_photo(file, options.background, where + " of " + json_path.string());
       if (src_w < 0) {
         src_w = rgb.cols;

@@ -46,22 +46,6 @@ struct Frame {
   double near = 0, far = 0;  // LLFF's depth bounds (capture units), 0 when unknown
 };
 
-// A path written in a pose file, relative to `base`, that must stay inside it.
-fs::path resolve_inside(const fs::path& base, const std::string& written, const fs::path& source,
-                        const std::string& where, bool png_if_bare) {
-  if (written.empty()) fail(source, where + ": empty image path");
-  const fs::path rel(written);
-  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
-    fail(source, where + ": image path '" + written + "' is absolute, expected a path inside " +
-                     base.string());
-  const fs::path normal = rel.lexically_normal();
-  if (normal.empty() || *normal.begin() == ".." || normal == ".")
-    fail(source, where + ": image path '" + written + "' leaves " + base.string());
-  fs::path out = normal;
-  if (png_if_bare && !out.has_extension()) out += ".png";
-  return out;
-}
-
 // ---- nerfstudio -------------------------------------------------------------------------
 
 double number_or(const nlohmann::json& frame, const nlohmann::json& doc, const char* key,
@@ -156,7 +140,7 @@ NerfstudioCapture read_nerfstudio(const fs::path& root) {
       check_model(f, where + ": ");
       Frame fr;
       fr.source = json;
-      const fs::path rel = resolve_inside(root, f["file_path"].get<std::string>(), json, where, true);
+      const fs::path rel = detail::path_inside(root, f["file_path"].get<std::string>(), json, where, true);
       fr.key = rel.generic_string();
       fr.image = root / rel;
       fr.c2w = read_matrix(f["transform_matrix"], json, where);
@@ -197,7 +181,7 @@ NerfstudioCapture read_nerfstudio(const fs::path& root) {
       auto& set = out.lists[split];
       for (const auto& name : doc[key]) {
         if (!name.is_string()) fail(json, "'" + key + "' holds a non-string");
-        set.insert(resolve_inside(root, name.get<std::string>(), json, key, true).generic_string());
+        set.insert(detail::path_inside(root, name.get<std::string>(), json, key, true).generic_string());
       }
     }
   } catch (const nlohmann::json::exception& e) {
@@ -240,7 +224,7 @@ ColmapCapture read_colmap(const fs::path& root) {
   for (const auto& im : model.images) {
     Frame fr;
     fr.source = images_file;
-    const fs::path rel = resolve_inside(root / "images", im.name, images_file, "image '" + im.name + "'", false);
+    const fs::path rel = detail::path_inside(root / "images", im.name, images_file, "image '" + im.name + "'", false);
     fr.key = rel.generic_string();
     fr.image = root / "images" / rel;
     fr.c2w = camera_to_world_opengl(im);
@@ -265,7 +249,7 @@ ColmapCapture read_colmap(const fs::path& root) {
       const auto first = line.find_first_not_of(" \t");
       if (first == std::string::npos || line[first] == '#') continue;
       const std::string key =
-          resolve_inside(root / "images", line.substr(first), list, "line " + std::to_string(no), false)
+          detail::path_inside(root / "images", line.substr(first), list, "line " + std::to_string(no), false)
               .generic_string();
       if (!keys.count(key))
         fail(list, "line " + std::to_string(no) + ": '" + key + "' is not an image of the model");

@@ -57,12 +57,6 @@ FieldOptions shipped(FieldType type) {
 
 std::int64_t linear_parameters(std::int64_t in, std::int64_t out) { return in * out + out; }
 
-std::string plain(std::int64_t n) {
-  std::string digits = std::to_string(n);
-  for (int at = int(digits.size()) - 3; at > 0; at -= 3) digits.insert(std::size_t(at), ",");
-  return digits;
-}
-
 }  // namespace
 
 std::int64_t max_samples_per_ray(const NerfSamplerOptions& s) {
@@ -152,7 +146,7 @@ common::MemoryEstimate estimate_training_memory(const FieldOptions& field, const
     bytes += kCellBytes * g * g * g + double(1 << 16) * bytes_per_sample(field, false);
   }
   std::ostringstream detail;
-  detail << plain(rays) << " rays x up to " << samples << " samples per ray x "
+  detail << common::format_count(rays) << " rays x up to " << samples << " samples per ray x "
          << common::format_bytes(per_sample) << " per sample for the " << to_string(field.type)
          << " field's forward and backward";
   return {common::saturate_bytes(bytes), "", detail.str()};
@@ -171,7 +165,7 @@ common::MemoryEstimate estimate_render_memory(const FieldOptions& field, const N
   const double per_sample = bytes_per_sample(field, false);
   const double bytes = double(in_flight) * double(samples) * per_sample + double(rays) * kRayBytes;
   std::ostringstream detail;
-  detail << plain(in_flight) << " rays in flight x " << samples << " samples x " << common::format_bytes(per_sample)
+  detail << common::format_count(in_flight) << " rays in flight x " << samples << " samples x " << common::format_bytes(per_sample)
          << " per sample for the " << to_string(field.type) << " field";
   return {common::saturate_bytes(bytes), "", detail.str()};
 }

@@ -41,4 +41,20 @@ torch::Tensor photo_tensor(const cv::Mat& rgb, int width, int height) {
   return torch::from_blob(resized.data, {height, width, 3}, torch::kFloat).clone().clamp(0, 1);
 }
 
+std::filesystem::path path_inside(const std::filesystem::path& base, const std::string& written,
+                                  const std::filesystem::path& source,
+                                  const std::string& where, bool png_if_bare) {
+  const auto fail = [&](const std::string& what) { throw InputError(source.string() + ": " + where + ": " + what); };
+  if (written.empty()) fail("empty image path");
+  const std::filesystem::path rel(written);
+  if (rel.is_absolute() || rel.has_root_name() || rel.has_root_directory())
+    fail("image path '" + written + "' is absolute, expected a path inside " + base.string());
+  const std::filesystem::path normal = rel.lexically_normal();
+  if (normal.empty() || *normal.begin() == ".." || normal == ".")
+    fail("image path '" + written + "' leaves " + base.string());
+  std::filesystem::path out = normal;
+  if (png_if_bare && !out.has_extension()) out += ".png";
+  return out;
+}
+
 }  // namespace vc3d::rendering::nerf::detail

@@ -251,8 +251,10 @@ StepStats NerfTrainer::step() {
   if (appearance_.defined()) {
     const auto maps = appearance_.index_select(0, image_index_.index_select(0, index));
     loss = torch::mse_loss(apply_appearance(r.rgb, maps), target);
-    const auto drift = (appearance_ - identity_appearance(appearance_.size(0))).pow(2).sum();
-    (loss + options_.appearance_regularization / double(appearance_.size(0)) * drift).backward();
+    // Only the maps relative to the field's colours are seen: their mean is held at the
+    // identity so that the field keeps the photographs' average colours (the gauge).
+    const auto drift = (appearance_.mean(0) - identity_appearance(1)[0]).pow(2).sum();
+    (loss + options_.appearance_regularization * drift).backward();
   } else {
     loss = torch::mse_loss(r.rgb, target);
     loss.backward();

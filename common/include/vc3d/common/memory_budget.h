@@ -33,6 +33,9 @@ std::int64_t available_memory_bytes();
 /// (GiB is the largest unit).
 std::string format_bytes(double bytes);
 
+/// A count for people: rounded to a whole number, thousands separated by commas ("1,234,567").
+std::string format_count(double value);
+
 /// `bytes` rounded to an integer, saturated at INT64_MAX (estimates are products of option
 /// values, computed in double so that 10^9 rays x 10^4 bytes cannot overflow).
 std::int64_t saturate_bytes(double bytes);

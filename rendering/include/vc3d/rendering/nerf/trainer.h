@@ -68,8 +68,9 @@ struct TrainOptions {
   // every step's cost near the same. 0: batch_size rays every step. Needs world_size 1.
   std::int64_t samples_per_step = 0;     // >= 0
   AppearanceModel appearance = AppearanceModel::off;  // per-image colour maps (appearance.h)
-  double appearance_regularization = 1e-3;  // affine: weight of mean_i |M_i - [I | 0]|^2 in the
-                                            // loss (fixes the maps' mean to the identity), >= 0
+  double appearance_regularization = 1.0;  // affine: weight of |mean_i M_i - [I | 0]|^2 in the
+                                           // loss: holds the maps' mean at the identity (the
+                                           // field keeps the photographs' average colour), >= 0
 };
 
 /// Per-step callbacks of NerfTrainer::step() for data-parallel training; each may be empty.
