@@ -156,8 +156,10 @@ BOOST_AUTO_TEST_CASE(a_capture_run_evaluates_with_its_maps_renders_its_paths_and
   BOOST_TEST(run(kTool + " export-mesh --checkpoint " + (out / "weights.pt").string() + " --resolution 16 --output-dir " +
                  (dir.path / "mesh_no_data").string() + recipe) == 2);
   const fs::path mesh = dir.path / "mesh";
-  BOOST_REQUIRE(run(kTool + " export-mesh --data " + colmap.string() + " --checkpoint " + (out / "weights.pt").string() +
-                    " --threshold 1e-6 --resolution 16 --output-dir " + mesh.string() + recipe) == 0);
+  const std::string mesh_command = kTool + " export-mesh --data " + colmap.string() + " --checkpoint " +
+                                   (out / "weights.pt").string() + " --threshold 1e-6 --resolution 16 --output-dir " +
+                                   mesh.string() + recipe;
+  BOOST_REQUIRE_MESSAGE(run(mesh_command) == 0, "failed: " << mesh_command);
   const auto info = read_json(mesh / "mesh.json");
   BOOST_TEST(info["scene_model"].get<std::string>() == "unbounded");
   const rn::SceneTransform t = rn::checkpoint_scene_transform(out / "weights.pt");

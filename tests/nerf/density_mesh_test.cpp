@@ -83,10 +83,13 @@ BOOST_AUTO_TEST_CASE(ball_is_closed_where_it_should_be_and_grid_skips_empty_spac
   BOOST_TEST(sparse.mesh.vertices.rows() == dense.mesh.vertices.rows());
   BOOST_TEST(sparse.mesh.faces.rows() == dense.mesh.faces.rows());
   BOOST_TEST(sparse.open_edges == 0);
-  // A box that cuts the ball: the mesh closes on the grid border (a cap where sigma is cut off)
-  // only when the field is zero beyond the box; the ball is not, so the cut is open.
+  // A box that cuts the ball: the density beyond the box is taken as zero, so the mesh closes
+  // with a cap on the grid's border, within one voxel of the cut (export-mesh of a contracted
+  // scene's foreground, whose field goes on beyond it); the ball itself reaches z = 0.55.
   const auto cut = vt::extract_density_mesh(field, {-1, -1, -1, 1, 1, 0.3}, nullptr, {}, o);
-  BOOST_TEST(cut.open_edges > 0);
+  BOOST_TEST(cut.open_edges == 0);
+  const double voxel = 2.0 / o.resolution;
+  BOOST_TEST(std::abs(cut.mesh.vertices.col(2).maxCoeff() - 0.3) <= voxel);
   // The capture's frame: x_capture = x_field / scale + centre.
   const rn::SceneTransform t{{1.0, 2.0, 3.0}, 0.25};
   const auto moved = vt::extract_density_mesh(field, box, &grid, t, o);

@@ -191,6 +191,9 @@ DensityMesh extract_density_mesh(rn::RadianceField& field, const std::array<doub
   const torch::Tensor base = torch::from_blob(bases.data(), {slots, 3}, torch::kLong);
   const torch::Tensor origin = torch::tensor({sg.grid.origin.x(), sg.grid.origin.y(), sg.grid.origin.z()},
                                              torch::kDouble);
+  const float slack = 1e-6f * float(sg.grid.voxel_size);
+  const torch::Tensor lo = torch::tensor({float(aabb[0]), float(aabb[1]), float(aabb[2])}) - slack;
+  const torch::Tensor hi = torch::tensor({float(aabb[3]), float(aabb[4]), float(aabb[5])}) + slack;
   torch::NoGradGuard no_grad;
   field.eval();
   const std::int64_t blocks_per_chunk = std::max<std::int64_t>(1, options.chunk / per_block);
@@ -199,7 +202,11 @@ DensityMesh extract_density_mesh(rn::RadianceField& field, const std::array<doub
     const torch::Tensor idx = base.slice(0, s0, s1).unsqueeze(1) + local.unsqueeze(0);  // (S, B^3, 3)
     const torch::Tensor points =
         (origin + idx.to(torch::kDouble) * sg.grid.voxel_size).view({-1, 3}).to(torch::kFloat);
-    const torch::Tensor sigma = field.density(points).to(torch::kDouble).contiguous();
+    // Outside the box the density is taken as zero, so a surface the box cuts is closed on the
+    // grid's border whatever the field holds there (a contracted scene's field goes on).
+    const torch::Tensor outside = ((points < lo) | (points > hi)).any(1);
+    const torch::Tensor sigma =
+        field.density(points).masked_fill(outside, 0.0f).to(torch::kDouble).contiguous();
     const double* p = sigma.data_ptr<double>();
     for (std::int64_t i = 0; i < sigma.numel(); ++i) sg.values[std::size_t(s0 * per_block + i)] = -p[i];
   }

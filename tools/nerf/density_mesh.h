@@ -45,8 +45,8 @@ common::MemoryEstimate estimate_density_mesh_memory(const rendering::nerf::Radia
                                                     const DensityMeshOptions& options);
 
 /// Extracts {x : sigma(x) = threshold} from `field` over the box `aabb` (min xyz, max xyz, field
-/// frame). The grid covers the box plus one voxel on every side, so a surface the box cuts is
-/// closed on the grid's border where the field is zero (GridField outside its box). With `grid`,
+/// frame). The grid covers the box plus one voxel on every side, where the density is taken as
+/// zero, so a surface the box cuts is closed on the grid's border. With `grid`,
 /// only blocks overlapping an occupied cell or its 26 neighbours are sampled; the others are
 /// tiles of density 0, and cells with a tile corner are meshed too, so the surface closes where
 /// the occupied region ends. Triangles face outwards (towards lower density). Vertices are mapped
