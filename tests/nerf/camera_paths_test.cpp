@@ -5,6 +5,7 @@
 
 #include <boost/test/unit_test.hpp>
 
+#include "fixture.h"
 #include "vc3d/rendering/camera.h"
 #include "vc3d/rendering/nerf/camera_paths.h"
 #include "vc3d/rendering/nerf/capture_dataset.h"
@@ -14,28 +15,12 @@ namespace rn = vc3d::rendering::nerf;
 
 namespace {
 
-// A (4, 4) OpenGL camera-to-world pose at `eye` looking at `at` with up close to `up`.
-torch::Tensor pose_looking_at(std::array<double, 3> eye, std::array<double, 3> at, std::array<double, 3> up) {
-  const auto e = torch::tensor({eye[0], eye[1], eye[2]}, torch::kDouble);
-  auto z = e - torch::tensor({at[0], at[1], at[2]}, torch::kDouble);
-  z = z / z.norm();
-  auto x = torch::linalg_cross(torch::tensor({up[0], up[1], up[2]}, torch::kDouble), z);
-  x = x / x.norm();
-  const auto y = torch::linalg_cross(z, x);
-  auto m = torch::eye(4, torch::kDouble);
-  m.narrow(0, 0, 3).select(1, 0).copy_(x);
-  m.narrow(0, 0, 3).select(1, 1).copy_(y);
-  m.narrow(0, 0, 3).select(1, 2).copy_(z);
-  m.narrow(0, 0, 3).select(1, 3).copy_(e);
-  return m;
-}
-
 // An object capture: V cameras on an uneven arc around the origin, looking at it, +Z up.
 torch::Tensor arc_cameras(int V) {
   std::vector<torch::Tensor> poses;
   for (int v = 0; v < V; ++v) {
     const double a = 0.3 * v + 0.05 * v * v;  // uneven spacing
-    poses.push_back(pose_looking_at({4 * std::cos(a), 4 * std::sin(a), 1.0 + 0.2 * std::sin(3.0 * v)}, {0, 0, 0}, {0, 0, 1}));
+    poses.push_back(vc3d::testing::look_at_pose({4 * std::cos(a), 4 * std::sin(a), 1.0 + 0.2 * std::sin(3.0 * v)}, {0, 0, 0}, {0, 0, 1}));
   }
   return torch::stack(poses);
 }
@@ -136,7 +121,7 @@ BOOST_AUTO_TEST_CASE(the_orbit_about_plus_z_is_the_course_orbit_and_up_is_estima
   std::vector<torch::Tensor> tilted;
   for (int v = 0; v < 12; ++v) {
     const double a = 2 * M_PI * v / 12;
-    tilted.push_back(pose_looking_at({3 * std::cos(a), 0.5, 3 * std::sin(a)}, {0, 0, 0}, {0.1 * std::cos(3 * a), 1, 0.1 * std::sin(3 * a)}));
+    tilted.push_back(vc3d::testing::look_at_pose({3 * std::cos(a), 0.5, 3 * std::sin(a)}, {0, 0, 0}, {0.1 * std::cos(3 * a), 1, 0.1 * std::sin(3 * a)}));
   }
   const auto up = rn::estimate_up(torch::stack(tilted));
   BOOST_TEST(up[1] > 0.99);
@@ -148,8 +133,8 @@ BOOST_AUTO_TEST_CASE(the_orbit_about_plus_z_is_the_course_orbit_and_up_is_estima
     BOOST_TEST((eye - eye.dot(u) * u).norm().item<double>() == 3.0, boost::test_tools::tolerance(1e-9));
   }
   // Up axes that cancel (half the cameras upside down) give no estimate.
-  std::vector<torch::Tensor> flipped = {pose_looking_at({3, 0, 0}, {0, 0, 0}, {0, 0, 1}),
-                                        pose_looking_at({3, 0, 0}, {0, 0, 0}, {0, 0, -1})};
+  std::vector<torch::Tensor> flipped = {vc3d::testing::look_at_pose({3, 0, 0}, {0, 0, 0}, {0, 0, 1}),
+                                        vc3d::testing::look_at_pose({3, 0, 0}, {0, 0, 0}, {0, 0, -1})};
   BOOST_CHECK_THROW(rn::estimate_up(torch::stack(flipped)), std::invalid_argument);
   BOOST_CHECK_THROW(rn::orbit_poses({0, 0, 0}, 1, 0, 4), std::invalid_argument);
 }

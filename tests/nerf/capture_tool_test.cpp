@@ -34,6 +34,19 @@ nlohmann::json read_json(const fs::path& p) {
   return nlohmann::json::parse(in);
 }
 
+// The box fixture (8 training and 2 test views of 16 x 16) under <root>/blender, exported by
+// scripts/blender_to_capture.py to <root>/<name> in `layout`.
+fs::path export_box_fixture(const fs::path& root, const std::string& name, const std::string& layout) {
+  const fs::path blender = root / "blender";
+  if (!fs::exists(blender)) {
+    vc3d::testing::write_box_fixture(blender, "train", 8, 16);
+    vc3d::testing::write_box_fixture(blender, "test", 2, 16, 0.3);
+  }
+  const std::string script = std::string(VC3D_PYTHON) + " " + VC3D_SOURCE_DIR + "/scripts/blender_to_capture.py ";
+  BOOST_REQUIRE(run(script + blender.string() + " " + (root / name).string() + " --layout " + layout) == 0);
+  return root / name;
+}
+
 }  // namespace
 
 BOOST_AUTO_TEST_SUITE(capture_tool)
@@ -41,11 +54,8 @@ BOOST_AUTO_TEST_SUITE(capture_tool)
 BOOST_AUTO_TEST_CASE(train_saves_the_capture_frame_and_evaluate_reuses_it) {
   vc3d::testing::TempDir dir("vc3d_capture_tool");
   const fs::path blender = dir.path / "blender";
-  vc3d::testing::write_box_fixture(blender, "train", 8, 16);
-  vc3d::testing::write_box_fixture(blender, "test", 2, 16, 0.3);
-  const std::string script = std::string(VC3D_PYTHON) + " " + VC3D_SOURCE_DIR + "/scripts/blender_to_capture.py ";
-  BOOST_REQUIRE(run(script + blender.string() + " " + (dir.path / "colmap").string() + " --layout colmap-text") == 0);
-  BOOST_REQUIRE(run(script + blender.string() + " " + (dir.path / "ns").string() + " --layout nerfstudio") == 0);
+  export_box_fixture(dir.path, "colmap", "colmap-text");
+  export_box_fixture(dir.path, "ns", "nerfstudio");
   // Cameras normalisation with radius 3: the fixture's cameras sit at 4 around the origin, so
   // the frame is centre 0, scale 0.75.
   const std::string tiny = " --config " + kFast +
@@ -112,12 +122,7 @@ BOOST_AUTO_TEST_CASE(a_capture_run_evaluates_with_its_maps_renders_its_paths_and
   // The box fixture exported as COLMAP through the capture recipe, shrunk: scene model
   // unbounded, appearance auto (affine for a photograph layout), the sample budget.
   vc3d::testing::TempDir dir("vc3d_capture_recipe");
-  const fs::path blender = dir.path / "blender";
-  vc3d::testing::write_box_fixture(blender, "train", 8, 16);
-  vc3d::testing::write_box_fixture(blender, "test", 2, 16, 0.3);
-  const std::string script = std::string(VC3D_PYTHON) + " " + VC3D_SOURCE_DIR + "/scripts/blender_to_capture.py ";
-  const fs::path colmap = dir.path / "colmap";
-  BOOST_REQUIRE(run(script + blender.string() + " " + colmap.string() + " --layout colmap-text") == 0);
+  const fs::path colmap = export_box_fixture(dir.path, "colmap", "colmap-text");
   const std::string recipe = " --config " + std::string(VC3D_SOURCE_DIR) + "/configs/nerf_capture.yaml" +
                              " --set data.longest_side=16 --set training.max_steps=3 --set training.batch_size=64"
                              " --set training.samples_per_step=4000 --set training.n_val_views=0"

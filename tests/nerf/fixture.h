@@ -21,19 +21,27 @@
 
 namespace vc3d::testing {
 
-/// Camera-to-world (Blender axes) of a camera at `eye` looking at the origin, +Z up.
-inline torch::Tensor blender_look_at(const std::array<double, 3>& eye) {
+/// Camera-to-world (Blender / OpenGL axes: +X right, +Y up, looking down -Z) of a camera at
+/// `eye` looking at `at`, its up axis as close to `up` as it can be.
+inline torch::Tensor look_at_pose(const std::array<double, 3>& eye, const std::array<double, 3>& at,
+                                  const std::array<double, 3>& up) {
   const auto e = torch::tensor({eye[0], eye[1], eye[2]}, torch::kDouble);
-  const auto back = e / e.norm();  // camera +Z points away from the target
-  auto right = torch::cross(torch::tensor({0.0, 0.0, 1.0}, torch::kDouble), back, 0);
+  auto back = e - torch::tensor({at[0], at[1], at[2]}, torch::kDouble);  // camera +Z points away from the target
+  back = back / back.norm();
+  auto right = torch::cross(torch::tensor({up[0], up[1], up[2]}, torch::kDouble), back, 0);
   right = right / right.norm();
-  const auto up = torch::cross(back, right, 0);
+  const auto camera_up = torch::cross(back, right, 0);
   auto m = torch::eye(4, torch::kDouble);
   m.narrow(0, 0, 3).select(1, 0).copy_(right);
-  m.narrow(0, 0, 3).select(1, 1).copy_(up);
+  m.narrow(0, 0, 3).select(1, 1).copy_(camera_up);
   m.narrow(0, 0, 3).select(1, 2).copy_(back);
   m.narrow(0, 0, 3).select(1, 3).copy_(e);
   return m;
+}
+
+/// Camera-to-world (Blender axes) of a camera at `eye` looking at the origin, +Z up.
+inline torch::Tensor blender_look_at(const std::array<double, 3>& eye) {
+  return look_at_pose(eye, {0, 0, 0}, {0, 0, 1});
 }
 
 /// Writes `n_views` views of size x size of a rainbow box to <root>/<split>/r_<i>.png and
