@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "vc3d/common/check.h"
 
@@ -12,6 +14,13 @@ torch::Tensor poses_3x4(const torch::Tensor& c2w, const char* who) {
   TORCH_CHECK(c2w.dim() == 3 && c2w.size(0) >= 1 && (c2w.size(1) == 3 || c2w.size(1) == 4) && c2w.size(2) == 4,
               who, ": camera_to_world must be (V, 4, 4) or (V, 3, 4), got ", c2w.sizes());
   return c2w.detach().to(torch::kDouble).narrow(1, 0, 3);
+}
+
+// The reference camera's rotation (3, 3) and centre (3) in `dtype`.
+std::pair<torch::Tensor, torch::Tensor> reference_frame(const NdcSpace& ndc, torch::ScalarType dtype) {
+  const auto r = torch::tensor(std::vector<double>(ndc.rotation.begin(), ndc.rotation.end()), torch::kDouble).view({3, 3});
+  const auto c = torch::tensor(std::vector<double>(ndc.origin.begin(), ndc.origin.end()), torch::kDouble);
+  return {r.to(dtype), c.to(dtype)};
 }
 
 }  // namespace
@@ -53,12 +62,7 @@ std::vector<torch::Tensor> ndc_rays(const torch::Tensor& origins, const torch::T
   TORCH_CHECK(directions.sizes() == origins.sizes(), "ndc_rays: directions must be (R, 3)");
   if (!ndc.enabled) throw std::invalid_argument("ndc_rays: the NDC space is not enabled");
   validate(ndc);
-  const auto opts = origins.options();
-  const torch::Tensor r = torch::tensor(std::vector<double>(ndc.rotation.begin(), ndc.rotation.end()), torch::kDouble)
-                              .view({3, 3})
-                              .to(opts.dtype());
-  const torch::Tensor c = torch::tensor(std::vector<double>(ndc.origin.begin(), ndc.origin.end()), torch::kDouble)
-                              .to(opts.dtype());
+  const auto [r, c] = reference_frame(ndc, origins.scalar_type());
   // Into the reference camera's frame: x_ref = R^T (x - c), rows: (x - c) R.
   torch::Tensor o = (origins - c).matmul(r);
   torch::Tensor d = directions.matmul(r);
@@ -81,12 +85,7 @@ torch::Tensor ndc_to_world(const torch::Tensor& points, const NdcSpace& ndc) {
   validate(ndc);
   TORCH_CHECK(points.numel() == 0 || (points.select(1, 2) < 1).all().item<bool>(),
               "ndc_to_world: z' must be < 1 (z' = 1 is infinitely far)");
-  const auto opts = points.options();
-  const torch::Tensor r = torch::tensor(std::vector<double>(ndc.rotation.begin(), ndc.rotation.end()), torch::kDouble)
-                              .view({3, 3})
-                              .to(opts.dtype());
-  const torch::Tensor c = torch::tensor(std::vector<double>(ndc.origin.begin(), ndc.origin.end()), torch::kDouble)
-                              .to(opts.dtype());
+  const auto [r, c] = reference_frame(ndc, points.scalar_type());
   const auto z = 2 * ndc.near / (points.select(1, 2) - 1);
   const auto x = -points.select(1, 0) * z / ndc.focal_x, y = -points.select(1, 1) * z / ndc.focal_y;
   // Back to the world: x = R x_ref + c, rows: x_ref R^T + c.
