@@ -284,7 +284,7 @@ BOOST_AUTO_TEST_CASE(each_problem_has_its_comparison_table) {
   BOOST_TEST_REQUIRE(captures->rows.size() == 2u);
   BOOST_TEST(captures->rows[0][0] == "llff_fern");
   BOOST_TEST(captures->rows[0][1] == "504x378");
-  BOOST_TEST(captures->rows[0][2] == "checkpoint_1min.pt");
+  BOOST_TEST(captures->rows[0][2] == "fern_train/checkpoint_1min.pt");
   BOOST_TEST(captures->rows[0][4] == "1.0");   // 61 s at step 40
   BOOST_TEST(captures->rows[1][4] == "2.0");   // 121 s at step 80
   BOOST_TEST(captures->rows[1][5] == "17.40");

@@ -413,11 +413,13 @@ void capture_part(Page& page, const Runs& runs) {
     if (m.contains("image_size") && m["image_size"].is_array() && m["image_size"].size() == 2)
       size = num(m["image_size"][0].get<double>()) + "x" + num(m["image_size"][1].get<double>());
     const std::string capture = fs::path(flag_value(*r, "--data")).filename().string();
-    p.row = {capture, size, weights.filename().string(), num(steps), num(std::isnan(p.minutes) ? std::nullopt : std::optional<double>(p.minutes), 1),
+    // One series per training run: its folder and the checkpoint's file name.
+    const std::string training = weights.parent_path().filename().string();
+    p.row = {capture, size, (weights.parent_path().filename() / weights.filename()).string(), num(steps), num(std::isnan(p.minutes) ? std::nullopt : std::optional<double>(p.minutes), 1),
              num(number_at(m, "psnr_mean"), 2), num(number_at(m, "ssim_mean"), 3),
              num(number_at(m, "appearance/psnr_right_half_fit_left"), 2),
              m.contains("appearance") && m["appearance"].is_object() ? m["appearance"].value("model", "-") : "-"};
-    captures[capture + " " + size].push_back(p);
+    captures[capture + " " + size + (training.empty() ? "" : " (" + training + ")")].push_back(p);
   }
   if (captures.empty()) return;
   page.heading(3, "p1-nerf-captures", "NeRF on captures: test PSNR against training time");
