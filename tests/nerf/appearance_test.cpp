@@ -71,6 +71,11 @@ BOOST_AUTO_TEST_CASE(maps_match_a_per_ray_loop_and_identity_changes_nothing) {
   // One map for all rays equals that map repeated per ray.
   const auto shared = rn::apply_appearance(rgb, maps[2]);
   BOOST_TEST(torch::allclose(shared, rn::apply_appearance(rgb, maps[2].expand({7, 3, 4})), 1e-6, 1e-6));
+  // An image (H, W, 3) with one map: its pixels mapped one by one, in the image's shape.
+  const auto image = torch::rand({2, 4, 3}, gen);
+  const auto mapped = rn::apply_appearance(image, maps[2]);
+  BOOST_TEST(mapped.sizes() == image.sizes());
+  BOOST_TEST(torch::allclose(mapped.reshape({-1, 3}), rn::apply_appearance(image.reshape({-1, 3}), maps[2]), 1e-6, 1e-6));
   // Identity maps, shared or per ray: the input bit for bit.
   BOOST_TEST(torch::equal(rn::apply_appearance(rgb, rn::identity_appearance(7)), rgb));
   BOOST_TEST(torch::equal(rn::apply_appearance(rgb, rn::identity_appearance(1)[0]), rgb));

@@ -77,17 +77,19 @@ std::vector<torch::Tensor> depth_frames(const std::vector<torch::Tensor>& depth,
   return frames;
 }
 
+// --checkpoint, or the shipped weights the config names.
+fs::path weights_path(const NerfRecipe& recipe, const fs::path& checkpoint) {
+  if (!checkpoint.empty()) return checkpoint;
+  if (recipe.shipped_weights.empty())
+    throw UsageError("no --checkpoint given and the config names no render.weights");
+  return vc3d::tools::data_path(recipe.shipped_weights);
+}
+
 LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
   LoadedModel m;
   m.field = rn::make_field(recipe.field);
   if (recipe.occupancy) m.grid.emplace(*recipe.occupancy);
-  if (!checkpoint.empty()) {
-    m.weights = checkpoint;
-  } else {
-    if (recipe.shipped_weights.empty())
-      throw UsageError("no --checkpoint given and the config names no render.weights");
-    m.weights = vc3d::tools::data_path(recipe.shipped_weights);
-  }
+  m.weights = weights_path(recipe, checkpoint);
   m.steps = rn::load_field_checkpoint(m.weights, *m.field, m.grid ? &*m.grid : nullptr, &m.scene);
   m.field->eval();
   return m;
@@ -98,8 +100,7 @@ LoadedModel load_model(const NerfRecipe& recipe, const fs::path& checkpoint) {
 // `model` receives the model chosen.
 rn::CaptureSplit fit_recipe_to_capture(NerfRecipe& recipe, const fs::path& data, const fs::path& checkpoint,
                                        rn::SceneModel& model) {
-  const fs::path weights = checkpoint.empty() ? vc3d::tools::data_path(recipe.shipped_weights) : checkpoint;
-  const rn::SceneTransform scene = rn::checkpoint_scene_transform(weights);
+  const rn::SceneTransform scene = rn::checkpoint_scene_transform(weights_path(recipe, checkpoint));
   rn::CaptureSplit train = rn::load_capture_split(data, "train", vc3d::tools::nerf::capture_options(recipe, 0, scene));
   model = vc3d::tools::nerf::apply_scene_model(recipe, train);
   return train;
@@ -302,9 +303,7 @@ int run_evaluate(const vc3d::tools::CommonOptions& opts, const fs::path& data,
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto& truth = test.images[v];
     const rn::AppearanceScores score = rn::score_view(raw, truth, mean_map);
-    const auto image = mean_map.defined()
-                           ? rn::apply_appearance(raw.reshape({-1, 3}), mean_map).view(raw.sizes())
-                           : raw;
+    const auto image = mean_map.defined() ? rn::apply_appearance(raw, mean_map) : raw;
     const double p = score.psnr, s = score.ssim;
     psnr_sum += p;
     ssim_sum += s;
@@ -450,7 +449,7 @@ int run_render(const vc3d::tools::CommonOptions& opts, const fs::path& checkpoin
   for (std::size_t i = 0; i < cameras.size(); ++i) {
     auto r = render_full(model, recipe, cameras[i], samples);
     if (mean_map.defined())
-      r.rgb = rn::apply_appearance(r.rgb.reshape({-1, 3}), mean_map).view(r.rgb.sizes()).clamp(0, 1);
+      r.rgb = rn::apply_appearance(r.rgb, mean_map).clamp(0, 1);
     frames.push_back(r.rgb);
     depth.push_back(r.depth);
     opacity.push_back(r.opacity);

@@ -26,15 +26,12 @@ torch::Tensor identity_appearance(std::int64_t n_images) {
 }
 
 torch::Tensor apply_appearance(const torch::Tensor& rgb, const torch::Tensor& maps) {
-  if (rgb.dim() != 2 || rgb.size(1) != 3)
-    throw std::invalid_argument("apply_appearance: rgb must be (R, 3)");
-  const bool shared = maps.dim() == 2 && maps.size(0) == 3 && maps.size(1) == 4;
-  const bool per_ray = maps.dim() == 3 && maps.size(0) == rgb.size(0) && maps.size(1) == 3 &&
-                       maps.size(2) == 4;
-  if (!shared && !per_ray)
-    throw std::invalid_argument("apply_appearance: maps must be (3, 4) or (R, 3, 4) with R = " +
-                                std::to_string(rgb.size(0)));
-  if (shared) return torch::addmm(maps.select(1, 3), rgb, maps.narrow(1, 0, 3).t());
+  if (rgb.dim() < 1 || rgb.size(-1) != 3)
+    throw std::invalid_argument("apply_appearance: rgb must be (..., 3)");
+  if (maps.dim() == 2 && maps.size(0) == 3 && maps.size(1) == 4)  // one map for all
+    return torch::addmm(maps.select(1, 3), rgb.reshape({-1, 3}), maps.narrow(1, 0, 3).t()).view(rgb.sizes());
+  if (rgb.dim() != 2 || maps.dim() != 3 || maps.size(0) != rgb.size(0) || maps.size(1) != 3 || maps.size(2) != 4)
+    throw std::invalid_argument("apply_appearance: maps must be (3, 4), or (R, 3, 4) with rgb (R, 3)");
   // (R, 3, 3) x (R, 3, 1) + (R, 3)
   return torch::bmm(maps.narrow(2, 0, 3), rgb.unsqueeze(2)).squeeze(2) + maps.select(2, 3);
 }
@@ -66,7 +63,7 @@ AppearanceScores score_view(const torch::Tensor& render, const torch::Tensor& ph
   if (render.dim() != 3 || render.size(2) != 3 || photo.sizes() != render.sizes() || render.size(1) < 2)
     throw std::invalid_argument("score_view: render and photo must both be (H, W, 3) with W >= 2");
   const auto mapped = [&](const torch::Tensor& image, const torch::Tensor& m) {
-    return m.defined() ? apply_appearance(image.reshape({-1, 3}), m).view(image.sizes()) : image;
+    return m.defined() ? apply_appearance(image, m) : image;
   };
   AppearanceScores out;
   const auto image = mapped(render, map);

@@ -30,7 +30,7 @@ double validation_psnr(NerfTrainer& trainer, const BlenderSplit& views, std::int
   for (std::size_t v = 0; v < views.cameras.size(); ++v) {
     torch::Tensor rgb = render_image(trainer.field(), views.cameras[v], trainer.sampler(),
                                      trainer.grid(), trainer.background(), chunk).rgb;
-    if (map.defined()) rgb = apply_appearance(rgb.reshape({-1, 3}), map).view(rgb.sizes());
+    if (map.defined()) rgb = apply_appearance(rgb, map);
     sum += psnr(rgb, views.images[v]);
   }
   trainer.field().train();

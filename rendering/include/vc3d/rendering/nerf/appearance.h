@@ -31,9 +31,10 @@ AppearanceModel parse_appearance_model(const std::string& name);
 /// n_images < 1.
 torch::Tensor identity_appearance(std::int64_t n_images);
 
-/// A rgb + b per ray: rgb (R, 3) and maps (R, 3, 4) (one per ray) or (3, 4) (one for all rays)
-/// -> (R, 3). Differentiable in both; not clamped (the loss pulls it into [0, 1]). Identity maps
-/// return rgb unchanged bit for bit. Throws std::invalid_argument for other shapes.
+/// A rgb + b: rgb (R, 3) with maps (R, 3, 4), one per ray, or rgb of any shape (..., 3) (an
+/// image (H, W, 3)) with one map (3, 4) for all -> the shape of rgb. Differentiable in both; not
+/// clamped (the loss pulls it into [0, 1]). Identity maps return rgb unchanged bit for bit.
+/// Throws std::invalid_argument for other shapes.
 torch::Tensor apply_appearance(const torch::Tensor& rgb, const torch::Tensor& maps);
 
 /// The map (3, 4) minimising sum_i |A rendered_i + b - target_i|^2 over N pixels, rendered and
