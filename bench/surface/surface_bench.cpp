@@ -156,6 +156,7 @@ int main(int argc, char** argv) {
         j["normal_consistency"] = q.normal_consistency;
         if (o.method == g::SurfaceMethod::mls) {
           j["degree"] = o.mls.degree;
+          j["basis_terms"] = g::mls_basis_size(o.mls);
           j["resolution"] = o.resolution;
           j["voxel_size"] = r.grid.voxel_size;
           j["narrow_band"] = o.mls.narrow_band;
@@ -170,15 +171,17 @@ int main(int argc, char** argv) {
     };
     const std::vector<int> resolutions = quick ? std::vector<int>{64, 128} : std::vector<int>{64, 128, 256};
     for (int res : resolutions)
-      for (int d = 0; d <= 2; ++d) {
+      for (int d = 0; d <= 3; ++d) {  // 3: degree 1 with the sphere term
         g::ReconstructOptions o;
-        o.mls.degree = d;
+        o.mls.degree = d == 3 ? 1 : d;
+        o.mls.basis = d == 3 ? g::MlsBasis::sphere : g::MlsBasis::polynomial;
         o.resolution = res;
-        run("mls-d" + std::to_string(d) + "-res" + std::to_string(res), o);
+        run(d == 3 ? "mls-d1-sphere-res" + std::to_string(res) : "mls-d" + std::to_string(d) + "-res" + std::to_string(res), o);
       }
     for (int d : {1, 2}) {
       g::ReconstructOptions o;
       o.mls.degree = d;
+      o.mls.basis = g::MlsBasis::polynomial;
       o.trim_factor = 3;  // drop triangles farther than 3 point spacings from the data
       run("mls-d" + std::to_string(d) + "-res128-trim3", o);
     }
@@ -186,6 +189,7 @@ int main(int argc, char** argv) {
     if (!quick) {
       g::ReconstructOptions o;
       o.mls.narrow_band = false;
+      o.mls.basis = g::MlsBasis::polynomial;
       dense = run("mls-d1-res128-dense-grid", o);
     }
     nlohmann::json poisson;

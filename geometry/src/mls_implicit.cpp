@@ -46,6 +46,7 @@ inline void basis(const Eigen::Vector3d& d, Eigen::Matrix<double, M, 1>& b) {
     b(2) = d.y();
     b(3) = d.z();
   }
+  if constexpr (M == 5) b(4) = d.squaredNorm();  // the algebraic sphere's isotropic term
   if constexpr (M >= 10) {
     b(4) = d.x() * d.x();
     b(5) = d.y() * d.y();
@@ -174,6 +175,7 @@ double evaluate_one(const Context& ctx, const Eigen::Vector3d& x, Scratch& s, bo
   switch (ctx.terms) {
     case 1: v = solve<1>(ctx, x, h, idx, d2, count, outside); break;
     case 4: v = solve<4>(ctx, x, h, idx, d2, count, outside); break;
+    case 5: v = solve<5>(ctx, x, h, idx, d2, count, outside); break;
     default: v = solve<10>(ctx, x, h, idx, d2, count, outside); break;
   }
   if (outside) {
@@ -210,6 +212,8 @@ void check_options(const MlsOptions& o) {
     throw std::invalid_argument("MLS options: " + what + " = " + value + "; expected " + expected);
   };
   if (o.degree < 0 || o.degree > 2) fail("degree", std::to_string(o.degree), "0, 1 or 2");
+  if (o.basis != MlsBasis::polynomial && o.basis != MlsBasis::sphere)
+    fail("basis", std::to_string(int(o.basis)), "polynomial or sphere");
   if (!(o.radius >= 0) || !std::isfinite(o.radius)) fail("radius", std::to_string(o.radius), ">= 0");
   if (!(o.radius_spacing_factor > 0)) fail("radius_spacing_factor", std::to_string(o.radius_spacing_factor), "> 0");
   if (o.k < 1 || o.k > 10000) fail("k", std::to_string(o.k), "[1, 10000]");
@@ -242,8 +246,8 @@ std::unique_ptr<Context> make_context(const OffsetConstraints& c, const MlsOptio
   ctx->c = &c;
   ctx->o = o;
   ctx->n = c.points.rows() / 3;
-  ctx->terms = mls_basis_size(o.degree);
-  ctx->min_nb = o.min_neighbours > 0 ? o.min_neighbours : 2 * ctx->terms;
+  ctx->terms = mls_basis_size(o);
+  ctx->min_nb = o.min_neighbours > 0 ? o.min_neighbours : 2 * mls_basis_size(o.degree);
   ctx->h = resolve_mls_radius(c, o, voxel_size);
   ctx->outside = o.outside_value > 0 ? o.outside_value : ctx->h;
   ctx->all = std::make_unique<detail::KdTree>(c.points);
@@ -274,6 +278,35 @@ int mls_basis_size(int degree) {
       throw std::invalid_argument("mls_basis_size: degree = " + std::to_string(degree) +
                                   "; expected 0, 1 or 2");
   }
+}
+
+int mls_basis_size(const MlsOptions& options) {
+  const int terms = mls_basis_size(options.degree);
+  return options.degree == 1 && options.basis == MlsBasis::sphere ? terms + 1 : terms;
+}
+
+std::string to_string(MlsBasis basis) { return basis == MlsBasis::sphere ? "sphere" : "polynomial"; }
+
+MlsBasis parse_mls_basis(const std::string& name) {
+  if (name == "polynomial") return MlsBasis::polynomial;
+  if (name == "sphere") return MlsBasis::sphere;
+  throw std::invalid_argument("MLS basis '" + name + "'; expected polynomial or sphere");
+}
+
+std::string to_string(MlsWeight weight) { return weight == MlsWeight::gaussian ? "gaussian" : "wendland"; }
+
+MlsWeight parse_mls_weight(const std::string& name) {
+  if (name == "wendland") return MlsWeight::wendland;
+  if (name == "gaussian") return MlsWeight::gaussian;
+  throw std::invalid_argument("MLS weight '" + name + "'; expected wendland or gaussian");
+}
+
+std::string to_string(MlsNeighbours neighbours) { return neighbours == MlsNeighbours::knn ? "knn" : "radius"; }
+
+MlsNeighbours parse_mls_neighbours(const std::string& name) {
+  if (name == "radius") return MlsNeighbours::radius;
+  if (name == "knn") return MlsNeighbours::knn;
+  throw std::invalid_argument("MLS neighbours '" + name + "'; expected radius or knn");
 }
 
 double resolve_mls_radius(const OffsetConstraints& constraints, const MlsOptions& options,

@@ -80,11 +80,12 @@ void bind_geometry(py::module_& m) {
   m.def(
       "reconstruct",
       [](const py::object& points, const py::object& normals, int degree, int resolution,
-         const std::string& method) {
+         const std::string& method, const std::string& basis) {
         const g::PointCloud cloud = to_cloud(points, normals, py::none());
         g::ReconstructOptions options;
         options.method = g::parse_surface_method(method);
         options.mls.degree = degree;
+        options.mls.basis = g::parse_mls_basis(basis);
         options.resolution = resolution;
         g::Reconstruction r;
         {
@@ -94,12 +95,13 @@ void bind_geometry(py::module_& m) {
         return py::make_tuple(to_numpy(r.mesh.vertices), to_numpy(r.mesh.faces));
       },
       py::arg("points"), py::arg("normals") = py::none(), py::arg("degree") = 1, py::arg("resolution") = 128,
-      py::arg("method") = "mls",
+      py::arg("method") = "mls", py::arg("basis") = "sphere",
       R"(Reconstructs a triangle mesh from a point cloud; returns (vertices (V, 3) float64, faces (F, 3) int32).
 
 points: (N, 3); normals: (N, 3) outward normals, or None to estimate and orient them.
 degree: MLS polynomial degree 0, 1 or 2; resolution: voxels along the grid's longest side;
-method: 'mls', 'cgal-poisson', 'pcl-poisson', 'pcl-greedy' or 'pcl-mls-greedy'. The other
+method: 'mls', 'cgal-poisson', 'pcl-poisson', 'pcl-greedy' or 'pcl-mls-greedy'; basis (degree 1):
+'sphere' (the plane plus |x|^2, an algebraic sphere) or 'polynomial' (the plane). The other
 options are vc3d::geometry::ReconstructOptions' defaults, as in `vc3d-reconstruct`.
 Raises ValueError for bad input or options, RuntimeError when a stage fails.)");
 

@@ -22,8 +22,8 @@ namespace {
 // The slow, obvious reference: every constraint, dense normal equations, basis in (p - x) / h.
 double reference_mls(const OffsetConstraints& c, const Eigen::Vector3d& x, const MlsOptions& o,
                      double h) {
-  const int m = mls_basis_size(o.degree);
-  const int min_nb = o.min_neighbours > 0 ? o.min_neighbours : 2 * m;
+  const int m = mls_basis_size(o);
+  const int min_nb = o.min_neighbours > 0 ? o.min_neighbours : 2 * mls_basis_size(o.degree);
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(m);
   double wsum = 0, wf = 0;
@@ -38,6 +38,7 @@ double reference_mls(const OffsetConstraints& c, const Eigen::Vector3d& x, const
     Eigen::VectorXd b(m);
     b(0) = 1;
     if (m >= 4) b.segment(1, 3) = d;
+    if (m == 5) b(4) = d.squaredNorm();
     if (m >= 10) b.tail(6) << d.x() * d.x(), d.y() * d.y(), d.z() * d.z(), d.x() * d.y(),
         d.x() * d.z(), d.y() * d.z();
     A += w * b * b.transpose();
@@ -103,10 +104,11 @@ BOOST_AUTO_TEST_CASE(openmp_grid_equals_per_vertex_reference) {
   const PointCloud cloud = test::sample_sphere(300, 1.0, Eigen::Vector3d(0.1, -0.2, 0.3), 21);
   const OffsetConstraints c = make_offset_constraints(cloud);
   const Grid3 grid = make_grid(cloud.points, 10, 0.2);
-  for (int degree : {0, 1, 2}) {
+  for (int degree : {0, 1, 2, -1}) {  // -1: degree 1 with the sphere term
     for (MlsWeight w : {MlsWeight::wendland, MlsWeight::gaussian}) {
       MlsOptions o;
-      o.degree = degree;
+      o.degree = degree < 0 ? 1 : degree;
+      o.basis = degree < 0 ? MlsBasis::sphere : MlsBasis::polynomial;
       o.weight = w;
       o.narrow_band = false;
       o.radius = 0.5;
@@ -183,6 +185,94 @@ BOOST_AUTO_TEST_CASE(sphere_zero_set_within_half_a_voxel) {
     BOOST_TEST(fit.worst < 0.5 * fit.voxel, "degree " << degree << ": worst " << fit.worst
                                                        << ", voxel " << fit.voxel);
     BOOST_TEST(count_boundary_edges(fit.mesh) == 0);
+  }
+}
+
+// The fit's bias on a curved surface. A plane fitted by weighted least squares to the constraints
+// of a curved patch around x is offset from x by the mean of (1/2) s^T S s over the constraints
+// (s their tangential offset from x, S the shape operator): for isotropic sampling
+// (k1 + k2) E_w[|s|^2] / 4, an O(h^2 k) shrinkage of convex surfaces. Here f is evaluated at
+// points of the true surface, where it equals (|grad f| ~ 1) the distance of the zero set from
+// the surface; E_w[|s|^2] is computed from the constraints and weights the fit uses.
+struct SurfaceBias {
+  double mean_value = 0;  // mean f over the queries (positive: the zero set lies inside)
+  double predicted = 0;   // mean (k1 + k2) E_w[|s|^2] / 4 over the queries (the linear fit's bias)
+};
+
+SurfaceBias bias_on_surface(const OffsetConstraints& c, const Points& queries, const Points& normals,
+                            const Eigen::VectorXd& mean_curvature_sum, const MlsOptions& o) {
+  const Eigen::VectorXd f = mls_evaluate(c, queries, o, 1.0);
+  SurfaceBias out;
+  for (Eigen::Index q = 0; q < queries.rows(); ++q) {
+    const Eigen::Vector3d x = queries.row(q).transpose(), n = normals.row(q).transpose();
+    double w_sum = 0, ws2 = 0;
+    for (Eigen::Index i = 0; i < c.points.rows(); ++i) {
+      const Eigen::Vector3d d = c.points.row(i).transpose() - x;
+      const double r = d.norm() / o.radius;
+      if (r >= 1) continue;
+      const double w = std::pow(1 - r, 4) * (4 * r + 1);
+      w_sum += w;
+      ws2 += w * (d - d.dot(n) * n).squaredNorm();
+    }
+    out.mean_value += f(q) / double(queries.rows());
+    out.predicted += mean_curvature_sum(q) * ws2 / w_sum / 4.0 / double(queries.rows());
+  }
+  return out;
+}
+
+BOOST_AUTO_TEST_CASE(linear_fit_shrinks_curved_surfaces_as_h2_k_and_the_sphere_term_removes_it) {
+  // Spheres of three radii at two supports (the sampling scaled so each support holds the same
+  // number of points): the plane's bias is the predicted (k1 + k2) E_w[|s|^2] / 4 (5% here),
+  // grows as h^2, and the algebraic sphere leaves about a tenth of it (the offsets' values are
+  // distances, which an algebraic sphere matches only to O(eps^2 k): that remainder has the
+  // other sign and also goes as h^2 with eps = h / 4).
+  for (const double R : {0.5, 1.0, 2.0}) {
+    double linear_at[2] = {0, 0};
+    int t = 0;
+    for (const double h_over_r : {0.1, 0.2}) {
+      const int n = int(std::lround(20000 * 0.01 / (h_over_r * h_over_r)));
+      const PointCloud cloud = test::sample_sphere(n, R, Eigen::Vector3d::Zero(), 31);
+      OffsetConstraintOptions co;
+      co.initial_epsilon = 0.25 * h_over_r * R;
+      const OffsetConstraints c = make_offset_constraints(cloud, co);
+      const PointCloud probe = test::sample_sphere(200, R, Eigen::Vector3d::Zero(), 32);
+      const Eigen::VectorXd k_sum = Eigen::VectorXd::Constant(200, 2.0 / R);
+      MlsOptions o;
+      o.radius = h_over_r * R;
+      o.basis = MlsBasis::polynomial;
+      const SurfaceBias linear = bias_on_surface(c, probe.points, probe.normals, k_sum, o);
+      o.basis = MlsBasis::sphere;
+      const SurfaceBias sphere = bias_on_surface(c, probe.points, probe.normals, k_sum, o);
+      BOOST_TEST(linear.mean_value > 0.85 * linear.predicted, "R " << R << " h/R " << h_over_r << ": " << linear.mean_value << " against " << linear.predicted);
+      BOOST_TEST(linear.mean_value < 1.15 * linear.predicted, "R " << R << " h/R " << h_over_r << ": " << linear.mean_value << " against " << linear.predicted);
+      BOOST_TEST(std::abs(sphere.mean_value) < 0.2 * linear.mean_value, "R " << R << " h/R " << h_over_r << ": sphere " << sphere.mean_value << ", plane " << linear.mean_value);
+      linear_at[t++] = linear.mean_value;
+    }
+    BOOST_TEST(linear_at[1] / linear_at[0] > 3.5);  // h doubled: the bias x 4
+    BOOST_TEST(linear_at[1] / linear_at[0] < 4.5);
+  }
+  // A torus (tube radius 0.3 about a circle of radius 1): convex outside, saddles inside, where
+  // k1 + k2 = 1/0.3 + cos(b) / (1 + 0.3 cos(b)) varies from 2.6 to 4.1.
+  const PointCloud torus = test::sample_torus(80000, 1.0, 0.3, 33);
+  const PointCloud probe = test::sample_torus(300, 1.0, 0.3, 34);
+  Eigen::VectorXd k_sum(300);
+  for (int q = 0; q < 300; ++q) {
+    const double rho = std::hypot(probe.points(q, 0), probe.points(q, 1));  // 1 + 0.3 cos(b)
+    k_sum(q) = 1.0 / 0.3 + (rho - 1.0) / 0.3 / rho;
+  }
+  for (const double h : {0.05, 0.08}) {
+    OffsetConstraintOptions co;
+    co.initial_epsilon = 0.25 * h;
+    const OffsetConstraints c = make_offset_constraints(torus, co);
+    MlsOptions o;
+    o.radius = h;
+    o.basis = MlsBasis::polynomial;
+    const SurfaceBias linear = bias_on_surface(c, probe.points, probe.normals, k_sum, o);
+    o.basis = MlsBasis::sphere;
+    const SurfaceBias sphere = bias_on_surface(c, probe.points, probe.normals, k_sum, o);
+    BOOST_TEST(linear.mean_value > 0.8 * linear.predicted, "h " << h << ": " << linear.mean_value << " against " << linear.predicted);
+    BOOST_TEST(linear.mean_value < 1.2 * linear.predicted, "h " << h << ": " << linear.mean_value << " against " << linear.predicted);
+    BOOST_TEST(std::abs(sphere.mean_value) < 0.25 * linear.mean_value, "h " << h << ": sphere " << sphere.mean_value << ", plane " << linear.mean_value);
   }
 }
 
@@ -378,6 +468,14 @@ BOOST_AUTO_TEST_CASE(bad_options) {
   } catch (const std::invalid_argument& e) {
     BOOST_TEST(std::string(e.what()).find("constraint 7") != std::string::npos, e.what());
   }
+  BOOST_TEST((parse_mls_basis(to_string(MlsBasis::sphere)) == MlsBasis::sphere));
+  BOOST_TEST((parse_mls_weight(to_string(MlsWeight::gaussian)) == MlsWeight::gaussian));
+  BOOST_TEST((parse_mls_neighbours(to_string(MlsNeighbours::knn)) == MlsNeighbours::knn));
+  BOOST_CHECK_THROW(parse_mls_basis("plane"), std::invalid_argument);
+  BOOST_CHECK_THROW(parse_mls_weight("box"), std::invalid_argument);
+  BOOST_CHECK_THROW(parse_mls_neighbours("all"), std::invalid_argument);
+  BOOST_TEST(mls_basis_size(MlsOptions{}) == 5);  // the default: degree 1 with the sphere term
+
 }
 
 BOOST_AUTO_TEST_SUITE_END()

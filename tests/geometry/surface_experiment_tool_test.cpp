@@ -82,14 +82,14 @@ BOOST_AUTO_TEST_CASE(sigterm_stops_after_a_run_and_resume_gives_the_same_tables)
   const fs::path b = dir / "b", log = dir / "b.txt";
   const pid_t pid = vt::spawn(sphere.command(b), log);
   BOOST_TEST_REQUIRE(pid > 0);
-  BOOST_TEST_REQUIRE(vt::wait_for_text(log, "[1/5] mls-d0", pid, 60.0), vt::read_text(log));
+  BOOST_TEST_REQUIRE(vt::wait_for_text(log, "[1/6] mls-d0", pid, 60.0), vt::read_text(log));
   ::kill(pid, SIGTERM);
   const int code = vt::wait_exit(pid);
   const std::string text = vt::read_text(log);
   BOOST_TEST_REQUIRE(code == 143, text);
-  // "interrupted by SIGTERM at run 1 of 5; checkpoint saved to <b>/runs; resume with: ... --resume"
+  // "interrupted by SIGTERM at run 1 of 6; checkpoint saved to <b>/runs; resume with: ... --resume"
   for (const std::string& part : {std::string("interrupted by SIGTERM at run "),
-                                  " of 5; checkpoint saved to " + (b / "runs").string(),
+                                  " of 6; checkpoint saved to " + (b / "runs").string(),
                                   std::string("resume with: vc3d-surface-experiment"), std::string(" --resume")})
     BOOST_TEST(text.find(part) != std::string::npos, part << " in: " << text);
   BOOST_TEST(fs::exists(b / "runs/mls-d0/metrics.json"));

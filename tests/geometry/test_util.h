@@ -40,6 +40,26 @@ inline PointCloud sample_sphere(int n, double r, const Eigen::Vector3d& c, unsig
   return cloud;
 }
 
+/// n points area-uniformly on the torus about the z axis (centre circle radius R, tube radius
+/// r < R) with outward unit normals; seeded (rejection on the tube angle).
+inline PointCloud sample_torus(int n, double R, double r, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PointCloud cloud;
+  cloud.points.resize(n, 3);
+  cloud.normals.resize(n, 3);
+  const double two_pi = 2.0 * std::acos(-1.0);
+  for (int i = 0; i < n;) {
+    const double a = two_pi * u(rng), b = two_pi * u(rng);
+    if (u(rng) * (R + r) > R + r * std::cos(b)) continue;  // area element (R + r cos b)
+    const Eigen::Vector3d nrm(std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), std::sin(b));
+    cloud.normals.row(i) = nrm.transpose();
+    cloud.points.row(i) = (Eigen::Vector3d(R * std::cos(a), R * std::sin(a), 0.0) + r * nrm).transpose();
+    ++i;
+  }
+  return cloud;
+}
+
 /// n points on the surface of an axis-aligned box [lo, hi], area-uniform, outward normals.
 inline PointCloud sample_box(int n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
                              unsigned seed) {

@@ -168,6 +168,8 @@ BOOST_AUTO_TEST_CASE(bad_input_exits_2_with_one_line) {
       {"--input " + (dir / "truncated.ply").string(), "truncated"},
       {"--input " + (dir / "missing.ply").string(), "missing"},
       {"--input " + good + " --degree 3", "degree"},
+      {"--input " + good + " --basis plane", "basis"},
+      {"--input " + good + " --set mls.basis=quadric", "basis key"},
       {"--input " + good + " --method magic", "method"},
       {"--input " + good + " --mesher magic", "mesher"},
       {"--input " + good + " --set mls.wieght=gaussian", "typo key"},

@@ -153,6 +153,8 @@ def test_reconstruct_errors():
         vc3d.reconstruct(points, points, method="marching-squares")
     with pytest.raises(ValueError):
         vc3d.reconstruct(points, points, degree=3)
+    with pytest.raises(ValueError, match="basis"):
+        vc3d.reconstruct(points, points, basis="plane")
     with pytest.raises(ValueError):
         vc3d.reconstruct(points, points, resolution=0)
     with pytest.raises(ValueError, match="normals"):

@@ -15,7 +15,7 @@ namespace {
 // What the finished bricks of a checkpoint depend on: the input file (path, size, time) and every
 // option and config key. A resumed run must match it line for line.
 std::string describe_run(const std::filesystem::path& input, const std::string& method, const std::string& mesher,
-                         int degree, int resolution, const vc3d::tools::Config& config) {
+                         int degree, const std::string& basis, int resolution, const vc3d::tools::Config& config) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::path absolute = fs::absolute(input, ec);
@@ -23,7 +23,7 @@ std::string describe_run(const std::filesystem::path& input, const std::string& 
   s << "input " << (ec ? input : absolute).string() << "\n"
     << "input bytes " << fs::file_size(input, ec) << "\n"
     << "input modified " << fs::last_write_time(input, ec).time_since_epoch().count() << "\n"
-    << "method " << method << "\nmesher " << mesher << "\ndegree " << degree << "\nresolution " << resolution << "\n"
+    << "method " << method << "\nmesher " << mesher << "\ndegree " << degree << "\nbasis " << basis << "\nresolution " << resolution << "\n"
     << config.to_yaml();
   return s.str();
 }
@@ -37,12 +37,15 @@ int main(int argc, char** argv) {
                "reference method) and writes mesh.ply (or .obj/.off), constraints.ply, PNGs and metrics.json", "vc3d-reconstruct"};
   vc3d::tools::CommonOptions opts;
   vc3d::tools::add_common_options(app, opts, /*config_required=*/false, /*output_required=*/true);
-  std::string input, reference, method = "mls", mesher = "marching-cubes", format = "ply";
+  std::string input, reference, method = "mls", mesher = "marching-cubes", format = "ply", basis = "sphere";
   int degree = 1, resolution = 128;
   app.add_option("--input", input,
                  "Point cloud: .ply (ASCII or binary, any size: binary files are streamed), .pcd, "
                  ".xyz, .pwn, .off or .obj, by extension; default: the shipped bunny");
   app.add_option("--degree", degree, "MLS polynomial degree: 0, 1 or 2")->check(CLI::Range(0, 2));
+  app.add_option("--basis", basis,
+                 "MLS basis of degree 1: sphere (the plane plus |x|^2, an algebraic sphere: no shrinkage on "
+                 "curved surfaces) | polynomial (the plane alone)");
   app.add_option("--resolution", resolution,
                  "Voxels along the grid's longest side (MLS runs in bricks: memory grows with the "
                  "surface, not with resolution^3)")->check(CLI::Range(2, 4096));
@@ -64,6 +67,7 @@ int main(int argc, char** argv) {
       throw vc3d::tools::UsageError("--format " + format + "; expected ply, obj or off");
     options.mesher = g::parse_mesher(mesher);
     options.mls.degree = degree;
+    options.mls.basis = g::parse_mls_basis(basis);
     options.resolution = resolution;
     vc3d::tools::surface::read_reconstruct_options(config, options);
     g::MeshQualityOptions quality;
@@ -91,7 +95,7 @@ int main(int argc, char** argv) {
     const bool bricked = options.method == g::SurfaceMethod::mls && options.mesher == g::Mesher::marching_cubes &&
                          world.size == 1;
     const std::filesystem::path checkpoint = opts.output_dir / "checkpoint.bricks";
-    const std::string description = describe_run(in, method, mesher, degree, resolution, config);
+    const std::string description = describe_run(in, method, mesher, degree, basis, resolution, config);
     g::BrickResume bricks;
     if (resume) {
       if (!bricked)

@@ -39,11 +39,21 @@ std::string fmt(double v, const char* f = "%.4g") {
 }
 
 // The settings of the experiment: MLS degrees 0/1/2, the sweep (not with --quick), references.
-std::vector<Setting> make_settings(const g::ReconstructOptions& base, bool quick) {
+std::vector<Setting> make_settings(const g::ReconstructOptions& defaults, bool quick) {
   std::vector<Setting> settings;
+  // The course's degrees 0, 1, 2 are polynomial bases; the library's default degree 1 adds the
+  // algebraic sphere's |x|^2 term (MlsBasis::sphere), shown beside them.
+  g::ReconstructOptions base = defaults;
+  base.mls.basis = g::MlsBasis::polynomial;
   for (int d = 0; d <= 2; ++d) {
     Setting st{"mls-d" + std::to_string(d), base, 0};
     st.options.mls.degree = d;
+    settings.push_back(st);
+  }
+  {
+    Setting st{"mls-d1-sphere", base, 0};
+    st.options.mls.degree = 1;
+    st.options.mls.basis = g::MlsBasis::sphere;
     settings.push_back(st);
   }
   if (!quick) {

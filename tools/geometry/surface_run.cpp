@@ -152,7 +152,8 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
   cv::Mat mimg = render_mesh(r.mesh, view);
   std::string title = g::to_string(options.method);
   if (options.method == g::SurfaceMethod::mls)
-    title += " degree " + std::to_string(options.mls.degree) + ", " + g::to_string(options.mesher) +
+    title += " degree " + std::to_string(options.mls.degree) +
+             (g::mls_basis_size(options.mls) == 5 ? " (sphere)" : "") + ", " + g::to_string(options.mesher) +
              ", res " + std::to_string(options.resolution);
   label(mimg, title);
   write_png(out_dir / "mesh.png", mimg);
@@ -168,6 +169,8 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
   if (options.method == g::SurfaceMethod::mls) {
     m["mesher"] = g::to_string(options.mesher);
     m["degree"] = options.mls.degree;
+    m["basis"] = g::to_string(options.mls.basis);
+    m["basis_terms"] = g::mls_basis_size(options.mls);
     m["resolution"] = options.resolution;
     m["voxel_size"] = r.grid.voxel_size;
     m["voxel_count"] = {{"x", r.grid.cells.x()}, {"y", r.grid.cells.y()}, {"z", r.grid.cells.z()},
@@ -259,14 +262,9 @@ namespace vc3d::tools::surface {
 
 void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   namespace g = geometry;
-  const std::string weight = config.get<std::string>("mls.weight", "wendland");
-  if (weight == "wendland") o.mls.weight = g::MlsWeight::wendland;
-  else if (weight == "gaussian") o.mls.weight = g::MlsWeight::gaussian;
-  else throw std::invalid_argument("mls.weight = '" + weight + "'; expected wendland or gaussian");
-  const std::string nb = config.get<std::string>("mls.neighbours", "radius");
-  if (nb == "radius") o.mls.neighbours = g::MlsNeighbours::radius;
-  else if (nb == "knn") o.mls.neighbours = g::MlsNeighbours::knn;
-  else throw std::invalid_argument("mls.neighbours = '" + nb + "'; expected radius or knn");
+  o.mls.weight = g::parse_mls_weight(config.get<std::string>("mls.weight", g::to_string(o.mls.weight)));
+  o.mls.neighbours = g::parse_mls_neighbours(config.get<std::string>("mls.neighbours", g::to_string(o.mls.neighbours)));
+  o.mls.basis = g::parse_mls_basis(config.get<std::string>("mls.basis", g::to_string(o.mls.basis)));
   o.mls.radius = config.get<double>("mls.radius", o.mls.radius);
   o.mls.radius_spacing_factor = config.get<double>("mls.radius_spacing_factor", o.mls.radius_spacing_factor);
   o.mls.k = config.get<int>("mls.k", o.mls.k);

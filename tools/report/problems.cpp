@@ -648,7 +648,9 @@ struct SurfaceRow {
 std::string setting_of(const json& m) {
   const std::string method = m.value("method", "?");
   if (method != "mls") return method;
-  return "mls-d" + format_number(m.value("degree", 0.0));
+  // Degree 1 with the sphere term (5 basis terms) is named apart from the plane.
+  const std::string sphere = m.value("basis_terms", 0.0) == 5 ? "-sphere" : "";
+  return "mls-d" + format_number(m.value("degree", 0.0)) + sphere;
 }
 
 int group_of(const std::string& method, const json& m) {

@@ -3,6 +3,7 @@
 // Shen, O'Brien and Shewchuk 2004; Levin 1998), evaluated on a narrow band of a regular grid.
 
 #include <memory>
+#include <string>
 
 #include "vc3d/geometry/grid.h"
 #include "vc3d/geometry/offset_constraints.h"
@@ -21,15 +22,30 @@ enum class MlsNeighbours {
   knn,     ///< the k nearest constraints; h = 1.01 x the distance of the k-th
 };
 
+/// The terms of the fit, in d = (p - x) / h.
+enum class MlsBasis {
+  polynomial,  ///< the monomials of degree <= MlsOptions::degree: 1, 4 or 10 terms
+  /// Degree 1 plus |d|^2 (5 terms): an algebraic sphere (Guennebaud and Gross 2007, APSS).
+  /// A plane fitted to a curved patch lies inside a convex surface (outside a concave one) by
+  /// about (k1 + k2) E_w[s^2] / 4 (s the constraints' distance along the surface, k1, k2 the
+  /// principal curvatures), so the linear zero set shrinks by O(h^2 k); the |d|^2 term absorbs the
+  /// mean-curvature part of it (docs/surface.md: the bias measured on spheres, tori and scans).
+  /// Only degree 1 changes: degree 2 spans |d|^2 already, degree 0 (a weighted mean) has no
+  /// gradient to pair it with.
+  sphere,
+};
+
 /// Options of mls_evaluate / mls_implicit_grid.
 struct MlsOptions {
-  int degree = 1;                             // polynomial basis degree: 0 (1 term), 1 (4), 2 (10)
+  int degree = 1;                             // polynomial degree: 0 (1 term), 1 (4), 2 (10)
+  MlsBasis basis = MlsBasis::sphere;          // degree 1: plane (polynomial) or algebraic sphere
   MlsWeight weight = MlsWeight::wendland;     // weight function theta
   MlsNeighbours neighbours = MlsNeighbours::radius;  // radius or k-nearest neighbourhoods
   double radius = 0.0;      // support h for radius mode; 0: auto, see resolve_mls_radius
   double radius_spacing_factor = 5.0;  // auto radius: max(factor x point spacing, 2 voxels)
   int k = 40;               // neighbours for knn mode
-  int min_neighbours = 0;   // fewer constraints with positive weight -> outside value; 0: 2 x terms
+  int min_neighbours = 0;   // fewer constraints with positive weight -> outside value; 0: 2 x the
+                            // degree's polynomial terms (8 for degree 1, either basis)
   double regularisation = 1e-3;  // ridge weight on the non-constant terms, relative to sum(w)
   double outside_value = 0.0;    // magnitude of the outside value; 0: the support radius h
   bool narrow_band = true;  // evaluate only blocks near the input points (else every vertex)
@@ -39,6 +55,18 @@ struct MlsOptions {
 
 /// The number of polynomial terms of a basis degree (1, 4 or 10).
 int mls_basis_size(int degree);
+/// The number of terms the fit of `options` uses (1, 4, 5 or 10).
+int mls_basis_size(const MlsOptions& options);
+
+/// "polynomial", "sphere".
+std::string to_string(MlsBasis basis);
+MlsBasis parse_mls_basis(const std::string& name);  ///< throws std::invalid_argument
+/// "wendland", "gaussian".
+std::string to_string(MlsWeight weight);
+MlsWeight parse_mls_weight(const std::string& name);  ///< throws std::invalid_argument
+/// "radius", "knn".
+std::string to_string(MlsNeighbours neighbours);
+MlsNeighbours parse_mls_neighbours(const std::string& name);  ///< throws std::invalid_argument
 
 /// The support radius radius-mode MLS uses for these constraints: options.radius when set, else
 /// max(radius_spacing_factor x mean spacing of the zero constraints, 2 x voxel_size).
@@ -46,7 +74,7 @@ double resolve_mls_radius(const OffsetConstraints& constraints, const MlsOptions
                           double voxel_size);
 
 /// MLS values at query points: f(x) = b(0)^T a(x), a(x) = argmin sum_i theta(|p_i - x|)
-/// (b((p_i - x) / h)^T a - f_i)^2 + lambda sum_{t > 0} a_t^2, with lambda = regularisation x
+/// (b((p_i - x) / h)^T a - f_i)^2 + lambda sum_{t > 0} a_t^2 (b the basis of MlsBasis), with lambda = regularisation x
 /// sum_i theta_i, so coplanar or duplicate neighbourhoods stay well posed (never NaN).
 /// A point with fewer than min_neighbours constraints of positive weight gets the outside value:
 /// outside_value x sign(sum (x - p) . n) over the zero constraints p within the support (normal
