@@ -19,6 +19,7 @@ set(VC3D_GEOMETRY_SOURCES
   src/cgal_mesher.cpp
   src/mesh_quality.cpp
   src/normals.cpp
+  src/noise.cpp
   src/reference_reconstruction.cpp
   src/cgal_poisson.cpp
   src/pcl_reconstruction.cpp

@@ -6,11 +6,13 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <tuple>
 #include <unordered_map>
 #include <stdexcept>
 #include <vector>
 
 #include "kd_tree.h"
+#include "vc3d/geometry/noise.h"
 #include "vc3d/geometry/point_io.h"
 #include "vc3d/geometry/reconstruct_memory.h"
 
@@ -63,7 +65,36 @@ struct Prepared {
   double diagonal = 0;
   std::vector<char> owned;          // points of `cloud` this process owns (empty: all)
   const BrickShare* share = nullptr;  // sums over processes (null: one process)
+  std::vector<std::int32_t> counts;  // input points per point of `cloud` (binned)
+  double noise = 0;                 // estimated noise (input units)
+  bool noise_adapted = false;       // binning and support follow the noise
 };
+
+// Noise: estimated on every s-th input point (by index in the input, so that every path and
+// every split of the work samples the same points), at most kNoiseSample of them. Noise above
+// kNoiseVoxels is averaged before anything else: every input point moves onto the plane of its
+// neighbours within kProjectSigmas noise deviations (project_to_local_planes, which leaves about
+// 15% of it), and the rest runs on that.
+constexpr std::int64_t kNoiseSample = 65536;
+constexpr double kNoiseVoxels = 0.5;
+constexpr double kProjectSigmas = 6.0;
+constexpr int kProjectStride = 4;  // planes fitted at every 4th point
+
+std::int64_t noise_stride(std::int64_t n) { return std::max<std::int64_t>(1, (n + kNoiseSample - 1) / kNoiseSample); }
+
+// Estimates the noise of `sample` (the every-s-th input points) and whether to average it.
+void plan_noise(const Points& sample, const Grid3& grid, const ReconstructOptions& options, Prepared& p) {
+  if (!options.adapt_to_noise || sample.rows() == 0) return;
+  NoiseOptions no;
+  no.max_points = kNoiseSample;
+  p.noise = estimate_noise(sample, no);
+  p.noise_adapted = p.noise > kNoiseVoxels * grid.voxel_size;
+}
+
+// The input with its noise averaged (plan_noise said so).
+PointCloud averaged(const PointCloud& input, const Prepared& p) {
+  return project_to_local_planes(input, kProjectSigmas * p.noise, {}, kProjectStride);
+}
 
 void set_bounds(Prepared& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   p.centre = 0.5 * (lo + hi);
@@ -119,6 +150,8 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   r.binned = p.binned;
   r.normals_estimated = p.estimated;
   r.normals_flipped = p.flipped;
+  r.noise = p.noise;
+  r.noise_adapted = p.noise_adapted;
   // Mean nearest-neighbour spacing, summed exactly over the owned points of every process.
   const double unit = std::ldexp(std::max(p.diagonal, 1e-300), -30);
   const auto [spacing_units, spaced] = nearest_spacing_sum(p.cloud.points, unit, p.owned);
@@ -171,7 +204,8 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   // part in the sums below.
   BrickMeshes meshes = p.cloud.points.rows() == 0 ? BrickMeshes{}
                                                   : mls_mesh_bricks(p.cloud, grid, resolved, radius, trim, all, progress,
-                                                                    p.owned.empty() ? nullptr : &p.owned, resume);
+                                                                    p.owned.empty() ? nullptr : &p.owned, resume,
+                                                                    p.noise_adapted && p.binned ? &p.counts : nullptr, p.mean_count);
   r.constraints = std::move(meshes.constraints);
   r.mls_stats = meshes.stats;
   r.bricks = meshes.bricks;
@@ -267,9 +301,12 @@ double auto_support_radius(double mean_spacing, double mean_count, const Reconst
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
                             const ReconstructProgress& progress, const std::vector<char>* owned,
-                            BrickResume* resume) {
+                            BrickResume* resume, const std::vector<std::int32_t>* counts, double mean_count) {
   if (owned && Eigen::Index(owned->size()) != oriented.points.rows())
     throw std::invalid_argument("mls_mesh_bricks: owned has " + std::to_string(owned->size()) + " entries; expected " +
+                                std::to_string(oriented.points.rows()));
+  if (counts && Eigen::Index(counts->size()) != oriented.points.rows())
+    throw std::invalid_argument("mls_mesh_bricks: counts has " + std::to_string(counts->size()) + " entries; expected " +
                                 std::to_string(oriented.points.rows()));
   BrickMeshes out;
   // Outliers: points with fewer than outlier_neighbours others within the support.
@@ -285,7 +322,14 @@ BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const
 #pragma omp for schedule(dynamic, 1024)
       for (Eigen::Index i = 0; i < oriented.points.rows(); ++i) {
         all->radius(oriented.points.row(i).data(), radius, matches);
-        keep[std::size_t(i)] = std::int64_t(matches.size()) - 1 >= options.outlier_neighbours;
+        if (counts) {
+          std::int64_t others = 0;  // input points the other representatives stand for
+          for (const auto& [j, d2] : matches)
+            if (Eigen::Index(j) != i) others += (*counts)[j];
+          keep[std::size_t(i)] = double(others) >= options.outlier_neighbours * mean_count;
+        } else {
+          keep[std::size_t(i)] = std::int64_t(matches.size()) - 1 >= options.outlier_neighbours;
+        }
       }
     }
     const std::int64_t dropped = std::count(keep.begin(), keep.end(), 0);
@@ -447,22 +491,37 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
   Prepared p;
   p.input_points = input.points.rows();
   set_bounds(p, lo, hi);
-  if (options.bin_voxels > 0) {
-    PointBins bins = make_bins(grid, options);
-    bins.add(input);
-    if (binning_pays(p.input_points, bins.cells(), options)) {
+  const ReconstructOptions& resolved = options;
+  PointCloud projected;
+  const PointCloud* points = &input;
+  if (options.adapt_to_noise) {
+    const std::int64_t stride = noise_stride(p.input_points);
+    Points sample((p.input_points + stride - 1) / stride, 3);
+    for (Eigen::Index i = 0; i < sample.rows(); ++i) sample.row(i) = input.points.row(i * stride);
+    plan_noise(sample, grid, options, p);
+    if (p.noise_adapted) {
+      projected = averaged(input, p);
+      points = &projected;
+    }
+    clock.lap("noise");
+  }
+  if (resolved.bin_voxels > 0) {
+    PointBins bins = make_bins(grid, resolved);
+    bins.add(*points);
+    if (binning_pays(p.input_points, bins.cells(), resolved)) {
       BinnedCloud b = bins.representatives();
       p.cloud = std::move(b.cloud);
+      p.counts = std::move(b.counts);
       p.mean_count = double(p.input_points) / double(std::max<Eigen::Index>(1, p.cloud.points.rows()));
       p.binned = true;
     }
     clock.lap("bin");
   }
-  if (!p.binned) p.cloud = input;
+  if (!p.binned) p.cloud = *points;
   p.mls_points = p.cloud.points.rows();
-  require_memory_for(p, options);
-  orient(p, options, clock);
-  mls_from_prepared(p, grid, options, progress, clock, r);
+  require_memory_for(p, resolved);
+  orient(p, resolved, clock);
+  mls_from_prepared(p, grid, resolved, progress, clock, r);
   return r;
 }
 
@@ -527,14 +586,22 @@ void for_each_chunk(PointStream& stream, const char* stage, const ReconstructPro
   for_each_chunk(stream, {0, stream.size()}, stage, progress, use);
 }
 
-// Bounding box of points `range` of `stream` (pass 1).
+// Bounding box of points `range` of `stream` (pass 1); `sample` (optional) gets the points of
+// the range whose index in the file is a multiple of `stride`, in file order.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> stream_bounds(PointStream& stream, PointRange range,
-                                                          const ReconstructProgress& progress) {
+                                                          const ReconstructProgress& progress,
+                                                          std::int64_t stride = 1, std::vector<double>* sample = nullptr) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
+  std::int64_t at = range.first;
   for_each_chunk(stream, range, "read-bounds", progress, [&](const PointCloud& chunk) {
     lo = lo.cwiseMin(chunk.points.colwise().minCoeff().transpose());
     hi = hi.cwiseMax(chunk.points.colwise().maxCoeff().transpose());
+    if (sample) {
+      for (std::int64_t i = (at + stride - 1) / stride * stride; i < at + chunk.points.rows(); i += stride)
+        for (int a = 0; a < 3; ++a) sample->push_back(chunk.points(Eigen::Index(i - at), a));
+    }
+    at += chunk.points.rows();
   });
   return {lo, hi};
 }
@@ -658,6 +725,7 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
     clock.lap("read-bin");
     if (binning_pays(n, totals[0], options)) {
       p.cloud = std::move(b.cloud);
+      p.counts = std::move(b.counts);
       p.mls_points = totals[1];
       p.mean_count = double(n) / double(std::max<std::int64_t>(1, totals[1]));
       p.binned = true;
@@ -702,42 +770,71 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   const std::int64_t n = stream.size();
   if (n < 3) throw std::invalid_argument("reconstruct: " + path.string() + " has " + std::to_string(n) + " points; expected >= 3");
   // Slabs: each process reads its 1/count of the file and the points travel to their slabs.
-  const bool slabs = share && share->count > 1 && stream.has_normals() && options.mesher == Mesher::marching_cubes;
+  const bool slabs_wanted = share && share->count > 1 && stream.has_normals() && options.mesher == Mesher::marching_cubes;
   if (share && share->count > 1 &&
-      (!share->sum_over_processes || (slabs && (!share->min_over_processes || !share->exchange))))
+      (!share->sum_over_processes || (slabs_wanted && (!share->min_over_processes || !share->exchange))))
     throw std::invalid_argument("reconstruct_file_share: " + std::to_string(share->count) +
                                 " processes need share.sum_over_processes" +
-                                (slabs ? ", min_over_processes and exchange" : ""));
-  const PointRange mine = slabs ? range_of(n, share->index, share->count) : PointRange{0, n};
-  auto [lo, hi] = stream_bounds(stream, mine, progress);  // pass 1
-  if (slabs) {
-    std::vector<double> low_high{lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]};
-    share->min_over_processes(low_high);
-    lo = Eigen::Vector3d(low_high[0], low_high[1], low_high[2]);
-    hi = -Eigen::Vector3d(low_high[3], low_high[4], low_high[5]);
-  }
-  clock.lap("read-bounds");
-  const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
+                                (slabs_wanted ? ", min_over_processes and exchange" : ""));
   Prepared p;
   p.input_points = n;
+  Eigen::Vector3d lo, hi;
+  bool slabs = slabs_wanted;
+  PointRange mine{0, n};
+  if (options.adapt_to_noise) {
+    // Pass 1 over the whole file on every process: the bounding box and the noise's sample
+    // (every s-th point). Noisy input is averaged over the whole cloud before any split, so its
+    // processes all read everything and take bricks b % count.
+    std::vector<double> sample;
+    std::tie(lo, hi) = stream_bounds(stream, {0, n}, progress, noise_stride(n), &sample);
+    clock.lap("read-bounds");
+    plan_noise(Eigen::Map<const Points>(sample.data(), Eigen::Index(sample.size() / 3), 3),
+               make_grid(lo, hi, options.resolution, options.margin_fraction), options, p);
+    clock.lap("noise");
+    slabs = slabs_wanted && !p.noise_adapted;
+    if (slabs) mine = range_of(n, share->index, share->count);
+  } else {
+    if (slabs) mine = range_of(n, share->index, share->count);
+    std::tie(lo, hi) = stream_bounds(stream, mine, progress);  // pass 1
+    if (slabs) {
+      std::vector<double> low_high{lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]};
+      share->min_over_processes(low_high);
+      lo = Eigen::Vector3d(low_high[0], low_high[1], low_high[2]);
+      hi = -Eigen::Vector3d(low_high[3], low_high[4], low_high[5]);
+    }
+    clock.lap("read-bounds");
+  }
+  const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
   set_bounds(p, lo, hi);
+  const ReconstructOptions& resolved = options;
   if (share && share->count > 1) p.share = share;
   if (slabs) {
-    prepare_slab(stream, mine, grid, options, *share, progress, p, clock);
+    prepare_slab(stream, mine, grid, resolved, *share, progress, p, clock);
   } else {
-    if (options.bin_voxels > 0) {
+    // Noisy input: read whole and averaged (the binning then sees a thin surface).
+    PointCloud projected;
+    if (p.noise_adapted) {
+      stream.seek(0);
+      projected = averaged(stream.read(n), p);
+      clock.lap("read-average");
+    }
+    if (resolved.bin_voxels > 0) {
       // Pass 2: binning.
-      PointBins bins = make_bins(grid, options);
-      for_each_chunk(stream, "read-bin", progress, [&](const PointCloud& chunk) { bins.add(chunk); });
-      if (binning_pays(n, bins.cells(), options)) {
+      PointBins bins = make_bins(grid, resolved);
+      if (p.noise_adapted) bins.add(projected);
+      else for_each_chunk(stream, "read-bin", progress, [&](const PointCloud& chunk) { bins.add(chunk); });
+      if (binning_pays(n, bins.cells(), resolved)) {
         BinnedCloud b = bins.representatives();
         p.cloud = std::move(b.cloud);
+        p.counts = std::move(b.counts);
         p.mean_count = double(n) / double(std::max<Eigen::Index>(1, p.cloud.points.rows()));
         p.binned = true;
       }
       clock.lap("read-bin");
     }
-    if (!p.binned) {
+    if (!p.binned && p.noise_adapted) {
+      p.cloud = std::move(projected);
+    } else if (!p.binned) {
       // Sparser than the grid: MLS uses every point, read whole.
       stream.seek(0);
       p.cloud = stream.read(n);
@@ -749,9 +846,9 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   }
   if (p.mls_points < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
-  require_memory_for(p, options);
-  orient(p, options, clock);
-  mls_from_prepared(p, grid, options, progress, clock, r, share, resume);
+  require_memory_for(p, resolved);
+  orient(p, resolved, clock);
+  mls_from_prepared(p, grid, resolved, progress, clock, r, share, resume);
   return r;
 }
 

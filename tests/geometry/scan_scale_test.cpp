@@ -433,8 +433,10 @@ class ThreadExchange {
 };
 
 // reconstruct_file_share on `count` threads standing for processes, their parts welded in brick
-// order, against reconstruct_file of the same file.
-void check_slabs_equal_one_process(const fs::path& file, const ReconstructOptions& o, int count, bool binned) {
+// order, against reconstruct_file of the same file. `slabs`: the file is cut into slabs (else
+// every process reads it whole and takes bricks b % count, as for noisy input).
+void check_slabs_equal_one_process(const fs::path& file, const ReconstructOptions& o, int count, bool binned,
+                                   bool slabs = true) {
   const Reconstruction one = reconstruct_file(file, o);
   BOOST_TEST(one.binned == binned);
   ThreadExchange world(count);
@@ -467,23 +469,25 @@ void check_slabs_equal_one_process(const fs::path& file, const ReconstructOption
   for (int q = 0; q < count; ++q) {
     BOOST_TEST_REQUIRE(errors[std::size_t(q)].empty(), errors[std::size_t(q)]);
     const BrickShare& s = shares[std::size_t(q)];
-    BOOST_TEST(s.slab);
+    BOOST_TEST(s.slab == slabs);
     kept += s.points_kept;
     read += s.points_read;
     // Each process read its 1/count of the file, not the whole file.
-    BOOST_TEST(s.points_read <= one.input_points / count + 1);
+    if (slabs) BOOST_TEST(s.points_read <= one.input_points / count + 1);
     // Every process counts the whole input: the sums, not its own part.
     BOOST_TEST(results[std::size_t(q)].mls_points == one.mls_points);
     BOOST_TEST(results[std::size_t(q)].outliers == one.outliers);
     BOOST_TEST(results[std::size_t(q)].normals_flipped == one.normals_flipped);
     for (std::size_t k = 0; k < s.parts.size(); ++k) parts.emplace_back(s.part_bricks[k], s.parts[k]);
   }
-  BOOST_TEST(shares.front().first_layer == 0);
-  for (int q = 1; q < count; ++q) BOOST_TEST(shares[std::size_t(q)].first_layer == shares[std::size_t(q) - 1].end_layer);
-  // Each process held its slab and the halo, not the whole input.
-  for (const BrickShare& s : shares) BOOST_TEST(s.points_kept < one.input_points, s.points_kept << " points kept");
-  BOOST_TEST(kept >= one.input_points);
-  BOOST_TEST(read == one.input_points);
+  if (slabs) {
+    BOOST_TEST(shares.front().first_layer == 0);
+    for (int q = 1; q < count; ++q) BOOST_TEST(shares[std::size_t(q)].first_layer == shares[std::size_t(q) - 1].end_layer);
+    // Each process held its slab and the halo, not the whole input.
+    for (const BrickShare& s : shares) BOOST_TEST(s.points_kept < one.input_points, s.points_kept << " points kept");
+    BOOST_TEST(kept >= one.input_points);
+    BOOST_TEST(read == one.input_points);
+  }
   std::sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<GridMesh> ordered;
   for (auto& [brick, part] : parts) ordered.push_back(std::move(part));
@@ -510,6 +514,69 @@ BOOST_AUTO_TEST_CASE(slabs_over_processes_equal_one_process_dense_and_sparse) {
   o.resolution = 160;
   o.brick_cells = 24;
   check_slabs_equal_one_process(dir / "bunny.ply", o, 2, /*binned=*/false);
+  fs::remove_all(dir);
+}
+
+// A sphere with Gaussian noise of 0.015 along each axis (0.43% of the diagonal, 0.65 voxels at
+// resolution 96): the noise is estimated, averaged before binning, and the surface lands
+// closer than without; files, memory and processes agree.
+PointCloud noisy_sphere(double sigma, unsigned seed) {
+  PointCloud cloud = test::sample_sphere(120000, 1.0, Eigen::Vector3d(0.1, 0, 0), seed);
+  std::mt19937 rng(seed + 1);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (Eigen::Index i = 0; i < cloud.points.rows(); ++i) cloud.points.row(i) += Eigen::RowVector3d(g(rng), g(rng), g(rng));
+  return cloud;
+}
+
+double mean_radial_error(const TriangleMesh& mesh) {
+  double sum = 0;
+  for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+    sum += std::abs((mesh.vertices.row(v) - Eigen::RowVector3d(0.1, 0, 0)).norm() - 1.0);
+  return sum / double(std::max<Eigen::Index>(1, mesh.vertices.rows()));
+}
+
+BOOST_AUTO_TEST_CASE(noise_is_estimated_and_averaged) {
+  const double sigma = 0.015;
+  const PointCloud cloud = noisy_sphere(sigma, 95);
+  ReconstructOptions o;
+  o.resolution = 96;
+  const Reconstruction adapted = reconstruct(cloud, o);
+  BOOST_TEST(adapted.noise_adapted);
+  BOOST_TEST(std::abs(adapted.noise / sigma - 1.0) < 0.15, "estimated " << adapted.noise);
+  o.adapt_to_noise = false;
+  const Reconstruction plain = reconstruct(cloud, o);
+  BOOST_TEST(!plain.noise_adapted);
+  const double e_adapted = mean_radial_error(adapted.mesh), e_plain = mean_radial_error(plain.mesh);
+  // Measured: 0.16 sigma averaged, 0.77 sigma without (the plain fit keeps most of the noise).
+  BOOST_TEST(e_adapted < 0.3 * sigma, e_adapted);
+  BOOST_TEST(e_adapted < 0.5 * e_plain, e_adapted << " against " << e_plain);
+  // Closed but for a few trimmed triangles (10 boundary edges measured, of about 60,000).
+  BOOST_TEST(count_boundary_edges(adapted.mesh) < 40);
+  // The clean sphere: nothing estimated worth averaging, the mesh as without the estimate.
+  const PointCloud clean = noisy_sphere(0.0, 95);
+  o.adapt_to_noise = true;
+  const Reconstruction a = reconstruct(clean, o);
+  o.adapt_to_noise = false;
+  const Reconstruction b = reconstruct(clean, o);
+  BOOST_TEST(!a.noise_adapted);
+  BOOST_TEST(a.noise < 0.05 * a.grid.voxel_size, a.noise);
+  BOOST_TEST((a.mesh.faces == b.mesh.faces));
+  BOOST_TEST((a.mesh.vertices == b.mesh.vertices));
+}
+
+BOOST_AUTO_TEST_CASE(noisy_file_memory_and_processes_agree) {
+  const fs::path dir = test::temp_dir("noisy");
+  write_ply_points(dir / "sphere.ply", noisy_sphere(0.015, 96), {true, false});
+  ReconstructOptions o;
+  o.resolution = 96;
+  o.brick_cells = 24;
+  const Reconstruction file = reconstruct_file(dir / "sphere.ply", o);
+  const Reconstruction memory = reconstruct(read_ply_points(dir / "sphere.ply"), o);
+  BOOST_TEST(file.noise_adapted);
+  BOOST_TEST(file.noise == memory.noise);
+  BOOST_TEST((file.mesh.faces == memory.mesh.faces));
+  BOOST_TEST((file.mesh.vertices == memory.mesh.vertices));
+  check_slabs_equal_one_process(dir / "sphere.ply", o, 2, /*binned=*/true, /*slabs=*/false);
   fs::remove_all(dir);
 }
 

@@ -179,6 +179,8 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
     m["support_radius"] = r.mls_stats.radius;
     m["mls_points"] = r.mls_points;
     m["binned"] = r.binned;
+    m["outliers"] = r.outliers;
+    m["noise"] = {{"estimated", r.noise}, {"adapted", r.noise_adapted}, {"bin_voxels", r.bin_voxels}};
     m["bricks"] = {{"cells", options.brick_cells}, {"with_band", r.bricks}};
     m["trim_factor"] = options.trim_factor;
     m["narrow_band"] = {{"active_blocks", r.mls_stats.active_blocks},
@@ -237,6 +239,12 @@ RunOutputs read_outputs(const std::filesystem::path& out_dir) {
       r.mls_stats.radius = m.at("support_radius").get<double>();
       r.mls_points = m.at("mls_points").get<std::int64_t>();
       r.binned = m.at("binned").get<bool>();
+      if (m.contains("noise")) {
+        r.noise = m.at("noise").at("estimated").get<double>();
+        r.noise_adapted = m.at("noise").at("adapted").get<bool>();
+        r.bin_voxels = m.at("noise").at("bin_voxels").get<double>();
+      }
+      r.outliers = m.value("outliers", std::int64_t(0));
       r.bricks = m.at("bricks").at("with_band").get<std::int64_t>();
       const auto& band = m.at("narrow_band");
       r.mls_stats.active_blocks = band.at("active_blocks").get<std::int64_t>();

@@ -53,6 +53,12 @@ struct ReconstructOptions {
   int outlier_neighbours = 4;                 // MLS: points with fewer other points than this within
                                               // the support radius are dropped as outliers (an
                                               // isolated point cannot support a fit); 0: keep all
+  bool adapt_to_noise = true;                 // MLS: estimate the points' noise sigma (estimate_noise,
+                                              // on every s-th point, at most 65,536); above half a
+                                              // voxel, average it: bin in cells of 2 sigma (at least
+                                              // bin_voxels), support at least 3 such cells, and
+                                              // outliers counted in input points (see
+                                              // mls_mesh_bricks). Below, nothing changes.
   bool flip_inward_normals = true;            // flip every normal when they point inwards overall
                                               // (sum of (p - c) . n < 0, c the bbox centre)
   double halo_voxels = 24;                    // MLS over several processes: each keeps the points
@@ -81,6 +87,9 @@ struct Reconstruction {
   bool binned = false;            ///< MLS used per-cell representatives
   std::int64_t bricks = 0;        ///< MLS bricks that held part of the narrow band
   std::int64_t outliers = 0;      ///< MLS points dropped as outliers
+  double noise = 0;               ///< MLS: the noise estimated (input units; 0 when not estimated)
+  bool noise_adapted = false;     ///< MLS: binning and support were set from the noise
+  double bin_voxels = 0;          ///< MLS: binning cell used, in voxels (0: not binned)
   std::vector<StageTime> stages;  ///< in order
   double total_seconds = 0;       ///< sum of the stages
 };
@@ -229,9 +238,15 @@ struct BrickMeshes {
 /// points, not its halo's). `resume` (optional): bricks of `bricks` already finished are taken
 /// from it instead of evaluated, and resume->stop() may stop the loop (BrickResume); when it
 /// does, the returned parts are empty and resume->finished holds every finished brick.
+/// `counts` (optional, one per point: the input points each representative stands for): a point
+/// is then an outlier when the others within the support stand for fewer than
+/// outlier_neighbours x `mean_count` input points (a noisy scan binned coarsely puts a stray point
+/// alone in its cell, among cells of many points); without it, when fewer than
+/// outlier_neighbours other points lie there.
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
                             const ReconstructProgress& progress = {}, const std::vector<char>* owned = nullptr,
-                            BrickResume* resume = nullptr);
+                            BrickResume* resume = nullptr, const std::vector<std::int32_t>* counts = nullptr,
+                            double mean_count = 1.0);
 
 }  // namespace vc3d::geometry
