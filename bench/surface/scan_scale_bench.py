@@ -17,6 +17,7 @@ Usage: /usr/bin/python3 scan_scale_bench.py --bin build/bin --mesh bun_zipper.pl
         on positions as a fraction of the diagonal, jittered normals, uniform outliers)
        [--watertight] (score against a closed version of --mesh: Open3D's Poisson at depth 8 of
         its samples, made once in --work, so that hole-closing does not count against Poisson)
+       [--result-dir DIR] (also DIR/result.json and DIR/command.txt: a run for vc3d-report --runs)
 """
 import argparse
 import json
@@ -68,6 +69,7 @@ def main():
     p.add_argument("--noise", default="", help="comma-separated noise levels (fractions of the diagonal)")
     p.add_argument("--outliers", default="0", help="comma-separated outlier fractions for --noise")
     p.add_argument("--watertight", action="store_true", help="score against a closed version of --mesh")
+    p.add_argument("--result-dir", help="also write result.json and command.txt to this folder (a run vc3d-report reads)")
     p.add_argument("--open3d-worker", action="store_true")
     p.add_argument("--input")
     p.add_argument("--output")
@@ -146,9 +148,16 @@ def main():
             row.update(quality(args.bin, out, reference, args.samples))
             rows.append(row)
             print(json.dumps(row), file=sys.stderr)
-    print(json.dumps({"benchmark": "scan_scale_surface", "mesh": args.mesh, "reference": reference,
-                      "distance": "exact point-to-triangle (vc3d-mesh-quality)", "cores": os.cpu_count(), "rows": rows},
-                     indent=2))
+    result = json.dumps({"benchmark": "scan_scale_surface", "mesh": args.mesh, "reference": reference,
+                         "distance": "exact point-to-triangle (vc3d-mesh-quality)", "cores": os.cpu_count(),
+                         "threads": args.threads, "rows": rows}, indent=2)
+    print(result)
+    if args.result_dir:
+        os.makedirs(args.result_dir, exist_ok=True)
+        with open(os.path.join(args.result_dir, "result.json"), "w") as f:
+            f.write(result + "\n")
+        with open(os.path.join(args.result_dir, "command.txt"), "w") as f:
+            f.write("scan_scale_bench.py " + " ".join(sys.argv[1:]) + "\n")
 
 
 if __name__ == "__main__":

@@ -83,7 +83,7 @@ double estimate_noise(const Points& points, const NoiseOptions& options) {
 namespace vc3d::geometry {
 
 PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const std::vector<std::int32_t>& weights,
-                                   int fit_stride) {
+                                   int fit_stride, std::vector<double>* offsets) {
   const Eigen::Index n = cloud.points.rows();
   if (!(radius > 0) || !std::isfinite(radius))
     throw std::invalid_argument("project_to_local_planes: radius = " + std::to_string(radius) + "; expected > 0");
@@ -94,6 +94,7 @@ PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const
     throw std::invalid_argument("project_to_local_planes: fit_stride = " + std::to_string(fit_stride) +
                                 "; expected [1, 64]");
   PointCloud out = cloud;
+  if (offsets) offsets->assign(std::size_t(n), std::numeric_limits<double>::quiet_NaN());
   if (n == 0) return out;
   const detail::KdTree tree(cloud.points);
   // Planes (a point on it and its unit normal; NaN: none) at every fit_stride-th point.
@@ -108,6 +109,12 @@ PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const
       // nearer the surface: a window centred far off the surface holds a lopsided piece of the
       // noisy shell, whose plane tilts.
       Eigen::Vector3d centre = cloud.points.row(site * fit_stride).transpose(), mean;
+      // With normals, only neighbours facing the site's way: the other side of a thin part
+      // (an ear, a sheet) faces the other way and would pull the plane into its middle.
+      const bool facing = cloud.has_normals();
+      const Eigen::Vector3d own = facing ? Eigen::Vector3d(cloud.normals.row(site * fit_stride).transpose())
+                                         : Eigen::Vector3d::Zero();
+      const double* nrm = facing ? cloud.normals.data() : nullptr;
       Eigen::Matrix3d cov;
       bool fitted = false;
       for (int pass = 0; pass < 2; ++pass) {
@@ -121,6 +128,7 @@ PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const
         Eigen::Matrix3d second = Eigen::Matrix3d::Zero();
         const double* xyz = cloud.points.data();
         for (const auto& [j, d2] : matches) {
+          if (facing && own.x() * nrm[3 * j] + own.y() * nrm[3 * j + 1] + own.z() * nrm[3 * j + 2] <= 0) continue;
           const double r = std::sqrt(d2) * inv_r, s = 1.0 - r;
           const double w = s * s * s * s * (4.0 * r + 1.0) * (weights.empty() ? 1.0 : double(weights[j]));
           const Eigen::Vector3d d(xyz[3 * j] - centre.x(), xyz[3 * j + 1] - centre.y(), xyz[3 * j + 2] - centre.z());
@@ -158,7 +166,9 @@ PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const
     if (std::isnan(site_point(site, 0))) continue;  // degenerate neighbourhood: kept as it is
     const Eigen::Vector3d mean = site_point.row(site).transpose();
     Eigen::Vector3d nu = site_normal.row(site).transpose();
-    out.points.row(i) = (p - (p - mean).dot(nu) * nu).transpose();
+    const double offset = (p - mean).dot(nu);
+    out.points.row(i) = (p - offset * nu).transpose();
+    if (offsets) (*offsets)[std::size_t(i)] = std::abs(offset);
     if (cloud.has_normals()) {
       if (nu.dot(cloud.normals.row(i).transpose()) < 0) nu = -nu;
       out.normals.row(i) = nu.transpose();

@@ -67,7 +67,8 @@ struct Prepared {
   const BrickShare* share = nullptr;  // sums over processes (null: one process)
   std::vector<std::int32_t> counts;  // input points per point of `cloud` (binned)
   double noise = 0;                 // estimated noise (input units)
-  bool noise_adapted = false;       // binning and support follow the noise
+  bool noise_adapted = false;       // the noise was averaged (project_to_local_planes)
+  std::int64_t noise_outliers = 0;  // points the averaging dropped as outliers
 };
 
 // Noise: estimated on every s-th input point (by index in the input, so that every path and
@@ -91,9 +92,35 @@ void plan_noise(const Points& sample, const Grid3& grid, const ReconstructOption
   p.noise_adapted = p.noise > kNoiseVoxels * grid.voxel_size;
 }
 
-// The input with its noise averaged (plan_noise said so).
-PointCloud averaged(const PointCloud& input, const Prepared& p) {
-  return project_to_local_planes(input, kProjectSigmas * p.noise, {}, kProjectStride);
+// The input with its noise averaged (plan_noise said so). Points farther than kFarSigmas noise
+// deviations from their plane, or with no plane (fewer than three neighbours within the
+// window), are outliers: Gaussian noise puts 6e-5 of the points beyond 4 sigma, while a stray
+// point within the support of the surface but outside its window would bump the fit.
+constexpr double kFarSigmas = 4.0;
+
+PointCloud averaged(const PointCloud& input, Prepared& p) {
+  std::vector<double> offsets;
+  PointCloud moved = project_to_local_planes(input, kProjectSigmas * p.noise, {}, kProjectStride, &offsets);
+  const double far = kFarSigmas * p.noise;
+  Eigen::Index kept = 0;
+  for (const double d : offsets) kept += d <= far;  // NaN: no plane
+  p.noise_outliers = moved.points.rows() - kept;
+  if (p.noise_outliers == 0) return moved;
+  PointCloud out;
+  out.points.resize(kept, 3);
+  if (moved.has_normals()) out.normals.resize(kept, 3);
+  if (moved.has_colours()) out.colours.resize(kept, 3);
+  if (moved.has_quality()) out.quality.resize(kept);
+  Eigen::Index next = 0;
+  for (Eigen::Index i = 0; i < moved.points.rows(); ++i) {
+    if (!(offsets[std::size_t(i)] <= far)) continue;
+    out.points.row(next) = moved.points.row(i);
+    if (moved.has_normals()) out.normals.row(next) = moved.normals.row(i);
+    if (moved.has_colours()) out.colours.row(next) = moved.colours.row(i);
+    if (moved.has_quality()) out.quality(next) = moved.quality(i);
+    ++next;
+  }
+  return out;
 }
 
 void set_bounds(Prepared& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
@@ -211,7 +238,7 @@ void mls_from_prepared(const Prepared& p, const Grid3& grid, const ReconstructOp
   r.bricks = meshes.bricks;
   std::vector<std::int64_t> outliers{meshes.outliers};
   if (share && share->slab) sum_over(p, outliers);
-  r.outliers = outliers[0];
+  r.outliers = outliers[0] + p.noise_outliers;
   clock.lap("mls-bricks");
   if (resume && resume->stopped) return;  // no mesh: the finished bricks are in resume
   if (share) {

@@ -125,4 +125,36 @@ BOOST_AUTO_TEST_CASE(projection_averages_noise_and_keeps_the_plane) {
   BOOST_CHECK_THROW(project_to_local_planes(two, 0.5, {}, 0), std::invalid_argument);
 }
 
+BOOST_AUTO_TEST_CASE(projection_keeps_the_two_sides_of_a_thin_part_apart) {
+  // Two noisy sheets 0.004 apart facing away from each other (the two sides of an ear), noise
+  // 0.001, windows of 0.006 that reach across: with normals each side keeps its own plane.
+  const double sigma = 0.001, gap = 0.004;
+  PointCloud cloud;
+  cloud.points.resize(40000, 3);
+  cloud.normals = Points::Zero(40000, 3);
+  cloud.points.topRows(20000) = noisy_plane(20000, sigma, 53, 0.2);
+  cloud.points.bottomRows(20000) = noisy_plane(20000, sigma, 54, 0.2);
+  cloud.points.bottomRows(20000).col(2).array() += gap;
+  cloud.normals.topRows(20000).col(2).setConstant(-1.0);
+  cloud.normals.bottomRows(20000).col(2).setConstant(1.0);
+  std::vector<double> offsets;
+  const PointCloud out = project_to_local_planes(cloud, 6 * sigma, {}, 1, &offsets);
+  double lower = 0, upper = 0;
+  for (int i = 0; i < 20000; ++i) {
+    lower += std::abs(out.points(i, 2)) / 20000;
+    upper += std::abs(out.points(20000 + i, 2) - gap) / 20000;
+  }
+  BOOST_TEST(lower < 0.3 * sigma, lower);
+  BOOST_TEST(upper < 0.3 * sigma, upper);
+  // The offsets are the distances moved.
+  BOOST_TEST(std::abs(offsets[7] - (out.points.row(7) - cloud.points.row(7)).norm()) < 1e-12);
+  // Without normals the windows mix the sides: the planes fall between them.
+  PointCloud bare;
+  bare.points = cloud.points;
+  const PointCloud mixed = project_to_local_planes(bare, 6 * sigma);
+  double between = 0;
+  for (int i = 0; i < 20000; ++i) between += std::abs(mixed.points(i, 2)) / 20000;
+  BOOST_TEST(between > 1.5 * lower, between << " against " << lower);  // measured 2x
+}
+
 BOOST_AUTO_TEST_SUITE_END()

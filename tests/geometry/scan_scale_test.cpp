@@ -552,6 +552,18 @@ BOOST_AUTO_TEST_CASE(noise_is_estimated_and_averaged) {
   BOOST_TEST(e_adapted < 0.5 * e_plain, e_adapted << " against " << e_plain);
   // Closed but for a few trimmed triangles (10 boundary edges measured, of about 60,000).
   BOOST_TEST(count_boundary_edges(adapted.mesh) < 40);
+  // Stray points just off the surface (6 sigma out, inside the support but beyond the averaging
+  // window's reach) are dropped as outliers rather than bumping the fit.
+  PointCloud stray = cloud;
+  for (Eigen::Index i = 0; i < stray.points.rows(); i += 200) {
+    const Eigen::RowVector3d c(0.1, 0, 0);
+    const Eigen::RowVector3d d = (stray.points.row(i) - c).normalized();
+    stray.points.row(i) = c + (1.0 + 6 * sigma) * d;
+  }
+  o.adapt_to_noise = true;
+  const Reconstruction strayed = reconstruct(stray, o);
+  BOOST_TEST(strayed.outliers >= 500, strayed.outliers);  // 600 placed
+  BOOST_TEST(mean_radial_error(strayed.mesh) < 0.3 * sigma);
   // The clean sphere: nothing estimated worth averaging, the mesh as without the estimate.
   const PointCloud clean = noisy_sphere(0.0, 95);
   o.adapt_to_noise = true;

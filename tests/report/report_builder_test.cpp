@@ -186,6 +186,16 @@ Fixture make_fixture(const fs::path& root) {
       {"name": "mls-d1-res256", "method": "mls", "degree": 1, "time_s": 8.0, "chamfer": 0.0004},
       {"name": "pcl-greedy", "method": "pcl-greedy", "time_s": 0.05, "chamfer": 0.0002}]})");
   write(r / "report" / "command.txt", "vc3d-report --runs runs --output-dir report\n");  // not a result
+  // The scan-scale benchmark's result as its --output writes it: a clean and a noisy input.
+  write(r / "bench-scan-scale" / "command.txt", "scan_scale_bench.py --bin build/bin --mesh m.ply --work w\n");
+  write(r / "bench-scan-scale" / "result.json", R"json({"benchmark": "scan_scale_surface", "threads": 2,
+      "distance": "exact point-to-triangle (vc3d-mesh-quality)", "rows": [
+      {"method": "vc3d-mls-d1-sphere", "points": 1000000, "noisy": false, "resolution": 512, "wall_s": 9.8,
+       "peak_rss_mb": 581.0, "chamfer_rel_diagonal": 1.12e-5, "hausdorff_rel_diagonal": 3.7e-4, "fscore": 1.0,
+       "triangles": 1500000},
+      {"method": "open3d-poisson-d10", "points": 1000000, "noisy": true, "noise": 0.0025, "outliers": 0.02,
+       "wall_s": 120.0, "peak_rss_mb": 2700.0, "chamfer_rel_diagonal": 8.2e-4, "hausdorff_rel_diagonal": 5.8e-2,
+       "fscore": 0.9999, "triangles": 8000000}]})json");
   write(r / "bench-surface-quick" / "command.txt", "vc3d-bench-surface --quick\n");
   write(r / "bench-surface-quick" / "result.json", R"({"benchmark": "surface", "threads": 2, "runs": [
       {"name": "quick-only-run", "method": "mls", "degree": 1, "time_s": 0.5, "chamfer": 0.003}]})");
@@ -254,6 +264,7 @@ BOOST_AUTO_TEST_CASE(discovers_runs_and_their_sections) {
   BOOST_TEST(section_of_tool("vc3d-nerf") == Section::kProblem1);
   BOOST_TEST(section_of_tool("vc3d-cubes") == Section::kProblem2);
   BOOST_TEST(section_of_tool("vc3d-bench-surface") == Section::kProblem3);
+  BOOST_TEST(by_name.at("bench-scan-scale")->section == Section::kProblem3);
   BOOST_TEST(section_of_tool("make") == Section::kOther);
   fs::remove_all(fx.root);
 }
@@ -307,6 +318,13 @@ BOOST_AUTO_TEST_CASE(each_problem_has_its_comparison_table) {
   // The failed pcl-greedy run is left out; the reconstruct run joins the experiment's rows.
   BOOST_TEST(first_column(*p3) == (std::vector<std::string>{"mls-d0", "mls-d1", "mls-d2", "cgal-poisson", "pcl-poisson"}));
   BOOST_TEST(p3->row_keys == first_column(*p3));
+
+  const TableSpec* scan = table_with_id(b.summary, "p3-scan-scale-table");
+  BOOST_TEST_REQUIRE(scan);
+  BOOST_TEST(first_column(*scan) == (std::vector<std::string>{"1000000 clean", "1000000, noise 0.25%, outliers 2%"}));
+  BOOST_TEST(scan->rows[0][1] == "vc3d-mls-d1-sphere");
+  BOOST_TEST(scan->rows[1][2] == "-");  // Poisson has a depth, not a resolution
+  BOOST_TEST(scan->label.find("point-to-triangle") != std::string::npos);
 
   // The box fit against the course's result.
   bool fit = false;

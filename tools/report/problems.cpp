@@ -946,6 +946,61 @@ void problem2(Page& page, const Runs& runs) {
 
 // ---------------------------------------------------------------- Problem 3
 
+namespace {
+
+// The scan-scale benchmark (bench/surface/scan_scale_bench.py --result-dir DIR): wall time against
+// Chamfer for every method on every input (clean, noisy), and the table of its rows.
+void scan_scale_part(Page& page, const Run* bench) {
+  page.heading(3, "p3-scan-scale", "Scan scale: 10^6 samples, clean and noisy, against Poisson");
+  if (!bench) {
+    page.missing("the scan-scale benchmark",
+                 "/usr/bin/python3 bench/surface/scan_scale_bench.py --bin build/bin --mesh bun_zipper.ply --work W "
+                 "--watertight --result-dir outputs/bench-scan-scale");
+    return;
+  }
+  const json b = json_with_key(*bench, "rows");
+  if (!b.is_object() || !b["rows"].is_array()) return;
+  const auto input_of = [](const json& r) {
+    const std::string points = format_number(r.value("points", 0.0));
+    if (!r.value("noisy", false)) return points + " clean";
+    return points + ", noise " + format_number(100 * r.value("noise", 0.0)) + "%, outliers " +
+           format_number(100 * r.value("outliers", 0.0)) + "%";
+  };
+  ChartSpec c;
+  c.title = "Scan scale: wall time against Chamfer to the mesh (exact point-to-triangle distances)";
+  c.x = {"wall time", "s", true};
+  c.y = {"Chamfer", "fraction of the bounding-box diagonal", true};
+  c.lines = false;
+  TableSpec t;
+  t.id = "p3-scan-scale-table";
+  t.title = "Scan scale: every method on every input, scored against the mesh the samples came from";
+  t.columns = {"input", "method", "resolution", "wall (s)", "peak RSS (MB)", "Chamfer / diag", "Hausdorff / diag",
+               "F-score", "triangles"};
+  std::map<std::string, std::size_t> series;
+  for (const auto& r : b["rows"]) {
+    const std::string name = r.value("method", "?") + " (" + input_of(r) + ")";
+    auto wall = number_at(r, "wall_s"), chamfer = number_at(r, "chamfer_rel_diagonal");
+    if (wall && chamfer) {
+      auto [it, fresh] = series.emplace(name, c.series.size());
+      if (fresh) c.series.push_back(Series{name, {}, {}, {}});
+      Series& s = c.series[it->second];
+      s.x.push_back(*wall);
+      s.y.push_back(*chamfer);
+      s.labels.push_back(r.contains("resolution") ? "res " + format_number(r.value("resolution", 0.0)) : r.value("method", "?"));
+    }
+    t.rows.push_back({input_of(r), r.value("method", "?"),
+                      r.contains("resolution") ? num(number_at(r, "resolution")) : "-", num(wall, 3),
+                      num(number_at(r, "peak_rss_mb"), 4), num(chamfer, 3), num(number_at(r, "hausdorff_rel_diagonal"), 3),
+                      num(number_at(r, "fscore"), 4), num(number_at(r, "triangles"))});
+  }
+  c.label = t.label = run_label(*bench) + (b.contains("distance") ? "; distances: " + b.value("distance", "") : "");
+  c.source = "scan_scale_bench.py rows";
+  page.chart(c);
+  page.table(t);
+}
+
+}  // namespace
+
 void problem3(Page& page, const Runs& runs) {
   std::vector<SurfaceRow> rows;
   std::map<std::string, std::size_t> index;
@@ -1164,6 +1219,7 @@ void problem3(Page& page, const Runs& runs) {
       page.missing("the surface benchmark", "build/bin/vc3d-bench-surface --quick > outputs/bench-surface/result.json");
     }
   }
+  scan_scale_part(page, first_of(runs, "scan_scale_bench.py"));
   all_details(page, runs);
 }
 

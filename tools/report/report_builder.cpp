@@ -72,7 +72,8 @@ Section section_of_tool(const std::string& tool) {
     return Section::kProblem1;
   }
   if (tool == "vc3d-points" || tool == "vc3d-cubes" || tool == "vc3d-bench-points") return Section::kProblem2;
-  if (tool == "vc3d-reconstruct" || tool == "vc3d-surface-experiment" || tool == "vc3d-bench-surface") {
+  if (tool == "vc3d-reconstruct" || tool == "vc3d-surface-experiment" || tool == "vc3d-bench-surface" ||
+      tool == "scan_scale_bench.py") {
     return Section::kProblem3;
   }
   return Section::kOther;

@@ -37,7 +37,8 @@ namespace vc3d::geometry {
 /// least-squares plane of the points within `radius`: one step of a point-set-surface projection
 /// (Alexa et al. 2003), which averages noise across the neighbourhood. Planes are fitted at
 /// every `fit_stride`-th point, in a window centred on it and then on the window's weighted
-/// mean (Wendland weights (1 - r/h)^4 (4 r/h + 1) times `weights`, e.g.
+/// mean, from the neighbours whose normals face the site's way when the cloud has normals (the
+/// far side of a thin part faces the other way), with Wendland weights (1 - r/h)^4 (4 r/h + 1) times `weights`, e.g.
 /// the input points each representative stands for; empty: 1 each) and every point takes the
 /// plane of the nearest of them (its own when fit_stride is 1), with that plane's normal
 /// oriented as its own. A window centred off the surface by z has its mean off by about
@@ -48,7 +49,10 @@ namespace vc3d::geometry {
 /// `cloud` only (a Jacobi step): the result does not depend on the thread count.
 /// Throws std::invalid_argument for a radius that is not positive and finite, weights of
 /// another length or fit_stride outside [1, 64].
+/// `offsets` (optional): each point's distance from its plane (how far it moved), NaN for a
+/// point whose nearest site had no plane.
 PointCloud project_to_local_planes(const PointCloud& cloud, double radius,
-                                   const std::vector<std::int32_t>& weights = {}, int fit_stride = 1);
+                                   const std::vector<std::int32_t>& weights = {}, int fit_stride = 1,
+                                   std::vector<double>* offsets = nullptr);
 
 }  // namespace vc3d::geometry
