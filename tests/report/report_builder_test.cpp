@@ -325,6 +325,7 @@ BOOST_AUTO_TEST_CASE(each_problem_has_its_comparison_table) {
   BOOST_TEST(scan->rows[0][1] == "vc3d-mls-d1-sphere");
   BOOST_TEST(scan->rows[1][2] == "-");  // Poisson has a depth, not a resolution
   BOOST_TEST(scan->label.find("point-to-triangle") != std::string::npos);
+  BOOST_TEST(scan->rows[1][6] == "5.800");  // Hausdorff in per cent of the diagonal
 
   // The box fit against the course's result.
   bool fit = false;

@@ -974,11 +974,12 @@ void scan_scale_part(Page& page, const Run* bench) {
   TableSpec t;
   t.id = "p3-scan-scale-table";
   t.title = "Scan scale: every method on every input, scored against the mesh the samples came from";
-  t.columns = {"input", "method", "resolution", "wall (s)", "peak RSS (MB)", "Chamfer / diag", "Hausdorff / diag",
-               "F-score", "triangles"};
+  t.columns = {"input", "method", "resolution", "wall (s)", "peak RSS (MB)", "Chamfer / diag",
+               "Hausdorff (% of diag)", "F-score", "triangles"};
   std::map<std::string, std::size_t> series;
   for (const auto& r : b["rows"]) {
-    const std::string name = r.value("method", "?") + " (" + input_of(r) + ")";
+    // One series a method; each point names its input (and resolution).
+    const std::string name = r.value("method", "?");
     auto wall = number_at(r, "wall_s"), chamfer = number_at(r, "chamfer_rel_diagonal");
     if (wall && chamfer) {
       auto [it, fresh] = series.emplace(name, c.series.size());
@@ -986,11 +987,13 @@ void scan_scale_part(Page& page, const Run* bench) {
       Series& s = c.series[it->second];
       s.x.push_back(*wall);
       s.y.push_back(*chamfer);
-      s.labels.push_back(r.contains("resolution") ? "res " + format_number(r.value("resolution", 0.0)) : r.value("method", "?"));
+      s.labels.push_back(input_of(r) + (r.contains("resolution") ? ", res " + format_number(r.value("resolution", 0.0)) : ""));
     }
     t.rows.push_back({input_of(r), r.value("method", "?"),
                       r.contains("resolution") ? num(number_at(r, "resolution")) : "-", num(wall, 3),
-                      num(number_at(r, "peak_rss_mb"), 4), num(chamfer, 3), num(number_at(r, "hausdorff_rel_diagonal"), 3),
+                      num(number_at(r, "peak_rss_mb"), 4), num(chamfer, 3),
+                      num(r.contains("hausdorff_rel_diagonal") ? std::optional<double>(100 * r.value("hausdorff_rel_diagonal", 0.0))
+                                                               : std::nullopt, 3),
                       num(number_at(r, "fscore"), 4), num(number_at(r, "triangles"))});
   }
   c.label = t.label = run_label(*bench) + (b.contains("distance") ? "; distances: " + b.value("distance", "") : "");
