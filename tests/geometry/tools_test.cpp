@@ -1,9 +1,11 @@
 // vc3d-reconstruct end to end: outputs on a small sphere, and one-line exit-2 failures on bad
 // input without half-written outputs.
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -35,6 +37,26 @@ std::string read(const fs::path& p) {
 }  // namespace
 
 BOOST_AUTO_TEST_SUITE(reconstruct_tool)
+
+BOOST_AUTO_TEST_CASE(noise_estimate_in_the_metrics_and_switched_off_by_config) {
+  const fs::path dir = test::temp_dir("tool_noise");
+  PointCloud sphere = test::sample_sphere(30000, 1.0, Eigen::Vector3d::Zero(), 55);
+  std::mt19937 rng(56);
+  std::normal_distribution<double> g(0.0, 0.03);  // 0.9% of the diagonal, 0.9 voxels at 64
+  for (Eigen::Index i = 0; i < sphere.points.rows(); ++i) sphere.points.row(i) += Eigen::RowVector3d(g(rng), g(rng), g(rng));
+  write_ply_points(dir / "noisy.ply", sphere);
+  const std::string base = "--input " + (dir / "noisy.ply").string() + " --resolution 64 --set images.size=64 ";
+  BOOST_TEST_REQUIRE(run(base + "--output-dir " + (dir / "on").string(), dir / "on.txt") == 0, read(dir / "on.txt"));
+  BOOST_TEST_REQUIRE(run(base + "--set adapt_to_noise=false --output-dir " + (dir / "off").string(), dir / "off.txt") == 0,
+                     read(dir / "off.txt"));
+  const auto on = nlohmann::json::parse(read(dir / "on/metrics.json")).at("noise");
+  const auto off = nlohmann::json::parse(read(dir / "off/metrics.json")).at("noise");
+  BOOST_TEST(on.at("adapted").get<bool>());
+  // Sparse for its noise (neighbourhoods of about 2 sigma): estimated 25% low, as noise.h says.
+  BOOST_TEST(std::abs(on.at("estimated").get<double>() / 0.03 - 1.0) < 0.3, on.dump());
+  BOOST_TEST(!off.at("adapted").get<bool>());
+  BOOST_TEST(off.at("estimated").get<double>() == 0.0);  // not estimated
+}
 
 BOOST_AUTO_TEST_CASE(writes_every_output) {
   const fs::path dir = test::temp_dir("tool");

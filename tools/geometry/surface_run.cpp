@@ -292,6 +292,7 @@ void read_reconstruct_options(Config& config, geometry::ReconstructOptions& o) {
   o.halo_voxels = config.get<double>("halo_voxels", o.halo_voxels);
   o.outlier_neighbours = config.get<int>("outlier_neighbours", o.outlier_neighbours);
   o.flip_inward_normals = config.get<bool>("flip_inward_normals", o.flip_inward_normals);
+  o.adapt_to_noise = config.get<bool>("adapt_to_noise", o.adapt_to_noise);
   o.marching_cubes.mesh_tiles = config.get<bool>("marching_cubes.mesh_tiles", o.marching_cubes.mesh_tiles);
   o.marching_cubes.iso_value = config.get<double>("marching_cubes.iso_value", o.marching_cubes.iso_value);
   o.cgal_mesher.angle_bound = config.get<double>("cgal_mesher.angle_bound", o.cgal_mesher.angle_bound);
