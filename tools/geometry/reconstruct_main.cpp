@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
                  ".xyz, .pwn, .off or .obj, by extension; default: the shipped bunny");
   app.add_option("--degree", degree, "MLS polynomial degree: 0, 1 or 2")->check(CLI::Range(0, 2));
   app.add_option("--basis", basis,
-                 "MLS basis of degree 1: sphere (the plane plus |x|^2, an algebraic sphere: no shrinkage on "
+                 "MLS basis of degree 1: sphere (the plane plus |x|^2, an algebraic sphere: about a tenth of the plane's shrinkage of "
                  "curved surfaces) | polynomial (the plane alone)");
   app.add_option("--resolution", resolution,
                  "Voxels along the grid's longest side (MLS runs in bricks: memory grows with the "
