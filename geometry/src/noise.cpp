@@ -108,14 +108,14 @@ PointCloud project_to_local_planes(const PointCloud& cloud, double radius, const
       // The window is centred on the site, then once more on its weighted mean, which lies
       // nearer the surface: a window centred far off the surface holds a lopsided piece of the
       // noisy shell, whose plane tilts.
-      Eigen::Vector3d centre = cloud.points.row(site * fit_stride).transpose(), mean;
+      Eigen::Vector3d centre = cloud.points.row(site * fit_stride).transpose(), mean = centre;
       // With normals, only neighbours facing the site's way: the other side of a thin part
       // (an ear, a sheet) faces the other way and would pull the plane into its middle.
       const bool facing = cloud.has_normals();
       const Eigen::Vector3d own = facing ? Eigen::Vector3d(cloud.normals.row(site * fit_stride).transpose())
                                          : Eigen::Vector3d::Zero();
       const double* nrm = facing ? cloud.normals.data() : nullptr;
-      Eigen::Matrix3d cov;
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
       bool fitted = false;
       for (int pass = 0; pass < 2; ++pass) {
         tree.radius(centre.data(), radius, matches);

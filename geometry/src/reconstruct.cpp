@@ -6,7 +6,6 @@
 #include <cstring>
 #include <limits>
 #include <memory>
-#include <tuple>
 #include <unordered_map>
 #include <stdexcept>
 #include <vector>
@@ -518,7 +517,6 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
   Prepared p;
   p.input_points = input.points.rows();
   set_bounds(p, lo, hi);
-  const ReconstructOptions& resolved = options;
   PointCloud projected;
   const PointCloud* points = &input;
   if (options.adapt_to_noise) {
@@ -532,10 +530,10 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     }
     clock.lap("noise");
   }
-  if (resolved.bin_voxels > 0) {
-    PointBins bins = make_bins(grid, resolved);
+  if (options.bin_voxels > 0) {
+    PointBins bins = make_bins(grid, options);
     bins.add(*points);
-    if (binning_pays(p.input_points, bins.cells(), resolved)) {
+    if (binning_pays(p.input_points, bins.cells(), options)) {
       BinnedCloud b = bins.representatives();
       p.cloud = std::move(b.cloud);
       p.counts = std::move(b.counts);
@@ -544,11 +542,11 @@ Reconstruction reconstruct(const PointCloud& input, const ReconstructOptions& op
     }
     clock.lap("bin");
   }
-  if (!p.binned) p.cloud = *points;
+  if (!p.binned) p.cloud = points == &projected ? std::move(projected) : input;
   p.mls_points = p.cloud.points.rows();
-  require_memory_for(p, resolved);
-  orient(p, resolved, clock);
-  mls_from_prepared(p, grid, resolved, progress, clock, r);
+  require_memory_for(p, options);
+  orient(p, options, clock);
+  mls_from_prepared(p, grid, options, progress, clock, r);
   return r;
 }
 
@@ -752,7 +750,6 @@ void prepare_slab(PointStream& stream, PointRange mine, const Grid3& grid, const
     clock.lap("read-bin");
     if (binning_pays(n, totals[0], options)) {
       p.cloud = std::move(b.cloud);
-      p.counts = std::move(b.counts);
       p.mls_points = totals[1];
       p.mean_count = double(n) / double(std::max<std::int64_t>(1, totals[1]));
       p.binned = true;
@@ -805,38 +802,40 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
                                 (slabs_wanted ? ", min_over_processes and exchange" : ""));
   Prepared p;
   p.input_points = n;
-  Eigen::Vector3d lo, hi;
-  bool slabs = slabs_wanted;
-  PointRange mine{0, n};
-  if (options.adapt_to_noise) {
-    // Pass 1 over the whole file on every process: the bounding box and the noise's sample
-    // (every s-th point). Noisy input is averaged over the whole cloud before any split, so its
-    // processes all read everything and take bricks b % count.
-    std::vector<double> sample;
-    std::tie(lo, hi) = stream_bounds(stream, {0, n}, progress, noise_stride(n), &sample);
-    clock.lap("read-bounds");
-    plan_noise(Eigen::Map<const Points>(sample.data(), Eigen::Index(sample.size() / 3), 3),
-               make_grid(lo, hi, options.resolution, options.margin_fraction), options, p);
-    clock.lap("noise");
-    slabs = slabs_wanted && !p.noise_adapted;
-    if (slabs) mine = range_of(n, share->index, share->count);
-  } else {
-    if (slabs) mine = range_of(n, share->index, share->count);
-    std::tie(lo, hi) = stream_bounds(stream, mine, progress);  // pass 1
-    if (slabs) {
-      std::vector<double> low_high{lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]};
-      share->min_over_processes(low_high);
-      lo = Eigen::Vector3d(low_high[0], low_high[1], low_high[2]);
-      hi = -Eigen::Vector3d(low_high[3], low_high[4], low_high[5]);
+  // Pass 1: the bounding box and the noise's sample (every s-th point of the file, by index);
+  // over slabs each process reads its range and the processes share both.
+  PointRange mine = slabs_wanted ? range_of(n, share->index, share->count) : PointRange{0, n};
+  std::vector<double> sample;
+  auto [lo, hi] = stream_bounds(stream, mine, progress, noise_stride(n), options.adapt_to_noise ? &sample : nullptr);
+  if (slabs_wanted) {
+    std::vector<double> low_high{lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]};
+    share->min_over_processes(low_high);
+    lo = Eigen::Vector3d(low_high[0], low_high[1], low_high[2]);
+    hi = -Eigen::Vector3d(low_high[3], low_high[4], low_high[5]);
+    if (options.adapt_to_noise) {
+      // Every process gets the whole sample, in file order (the ranges ascend with the index).
+      const char* bytes = reinterpret_cast<const char*>(sample.data());
+      const std::vector<char> all =
+          share->exchange(std::vector<std::vector<char>>(std::size_t(share->count),
+                                                         std::vector<char>(bytes, bytes + sample.size() * sizeof(double))));
+      sample.resize(all.size() / sizeof(double));
+      std::memcpy(sample.data(), all.data(), all.size());
     }
-    clock.lap("read-bounds");
   }
+  clock.lap("read-bounds");
   const Grid3 grid = make_grid(lo, hi, options.resolution, options.margin_fraction);
   set_bounds(p, lo, hi);
-  const ReconstructOptions& resolved = options;
+  if (options.adapt_to_noise) {
+    plan_noise(Eigen::Map<const Points>(sample.data(), Eigen::Index(sample.size() / 3), 3), grid, options, p);
+    clock.lap("noise");
+  }
+  // Noisy input is averaged over the whole cloud before any split: its processes all read
+  // everything and take bricks b % count.
+  const bool slabs = slabs_wanted && !p.noise_adapted;
+  if (!slabs) mine = {0, n};
   if (share && share->count > 1) p.share = share;
   if (slabs) {
-    prepare_slab(stream, mine, grid, resolved, *share, progress, p, clock);
+    prepare_slab(stream, mine, grid, options, *share, progress, p, clock);
   } else {
     // Noisy input: read whole and averaged (the binning then sees a thin surface).
     PointCloud projected;
@@ -845,12 +844,12 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
       projected = averaged(stream.read(n), p);
       clock.lap("read-average");
     }
-    if (resolved.bin_voxels > 0) {
+    if (options.bin_voxels > 0) {
       // Pass 2: binning.
-      PointBins bins = make_bins(grid, resolved);
+      PointBins bins = make_bins(grid, options);
       if (p.noise_adapted) bins.add(projected);
       else for_each_chunk(stream, "read-bin", progress, [&](const PointCloud& chunk) { bins.add(chunk); });
-      if (binning_pays(n, bins.cells(), resolved)) {
+      if (binning_pays(n, bins.cells(), options)) {
         BinnedCloud b = bins.representatives();
         p.cloud = std::move(b.cloud);
         p.counts = std::move(b.counts);
@@ -873,9 +872,9 @@ Reconstruction reconstruct_file_share(const std::filesystem::path& path, const R
   }
   if (p.mls_points < 3)
     throw std::invalid_argument("reconstruct: " + path.string() + " has fewer than 3 usable points");
-  require_memory_for(p, resolved);
-  orient(p, resolved, clock);
-  mls_from_prepared(p, grid, resolved, progress, clock, r, share, resume);
+  require_memory_for(p, options);
+  orient(p, options, clock);
+  mls_from_prepared(p, grid, options, progress, clock, r, share, resume);
   return r;
 }
 

@@ -153,7 +153,8 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
   std::string title = g::to_string(options.method);
   if (options.method == g::SurfaceMethod::mls)
     title += " degree " + std::to_string(options.mls.degree) +
-             (g::mls_basis_size(options.mls) == 5 ? " (sphere)" : "") + ", " + g::to_string(options.mesher) +
+             (options.mls.degree == 1 && options.mls.basis == g::MlsBasis::sphere ? " (sphere)" : "") + ", " +
+             g::to_string(options.mesher) +
              ", res " + std::to_string(options.resolution);
   label(mimg, title);
   write_png(out_dir / "mesh.png", mimg);
@@ -180,7 +181,7 @@ RunOutputs write_outputs(geometry::Reconstruction reconstruction, const geometry
     m["mls_points"] = r.mls_points;
     m["binned"] = r.binned;
     m["outliers"] = r.outliers;
-    m["noise"] = {{"estimated", r.noise}, {"adapted", r.noise_adapted}, {"bin_voxels", r.bin_voxels}};
+    m["noise"] = {{"estimated", r.noise}, {"adapted", r.noise_adapted}};
     m["bricks"] = {{"cells", options.brick_cells}, {"with_band", r.bricks}};
     m["trim_factor"] = options.trim_factor;
     m["narrow_band"] = {{"active_blocks", r.mls_stats.active_blocks},
@@ -242,7 +243,6 @@ RunOutputs read_outputs(const std::filesystem::path& out_dir) {
       if (m.contains("noise")) {
         r.noise = m.at("noise").at("estimated").get<double>();
         r.noise_adapted = m.at("noise").at("adapted").get<bool>();
-        r.bin_voxels = m.at("noise").at("bin_voxels").get<double>();
       }
       r.outliers = m.value("outliers", std::int64_t(0));
       r.bricks = m.at("bricks").at("with_band").get<std::int64_t>();

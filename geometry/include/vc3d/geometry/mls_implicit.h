@@ -29,7 +29,7 @@ enum class MlsBasis {
   /// A plane fitted to a curved patch lies inside a convex surface (outside a concave one) by
   /// about (k1 + k2) E_w[s^2] / 4 (s the constraints' distance along the surface, k1, k2 the
   /// principal curvatures), so the linear zero set shrinks by O(h^2 k); the |d|^2 term absorbs the
-  /// mean-curvature part of it (docs/surface.md: the bias measured on spheres, tori and scans).
+  /// mean-curvature part of it (docs/geometry.md: the bias measured on spheres, tori and scans).
   /// Only degree 1 changes: degree 2 spans |d|^2 already, degree 0 (a weighted mean) has no
   /// gradient to pair it with.
   sphere,

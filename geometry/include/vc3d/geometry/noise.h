@@ -29,10 +29,6 @@ struct NoiseOptions {
 /// points or options out of range.
 double estimate_noise(const Points& points, const NoiseOptions& options = {});
 
-}  // namespace vc3d::geometry
-
-namespace vc3d::geometry {
-
 /// Moves each point of `cloud` (N x 3 points, with or without unit normals) onto a weighted
 /// least-squares plane of the points within `radius`: one step of a point-set-surface projection
 /// (Alexa et al. 2003), which averages noise across the neighbourhood. Planes are fitted at

@@ -55,10 +55,11 @@ struct ReconstructOptions {
                                               // isolated point cannot support a fit); 0: keep all
   bool adapt_to_noise = true;                 // MLS: estimate the points' noise sigma (estimate_noise,
                                               // on every s-th point, at most 65,536); above half a
-                                              // voxel, average it: bin in cells of 2 sigma (at least
-                                              // bin_voxels), support at least 3 such cells, and
-                                              // outliers counted in input points (see
-                                              // mls_mesh_bricks). Below, nothing changes.
+                                              // voxel, average it before binning (every point onto
+                                              // its neighbours' plane within 6 sigma,
+                                              // project_to_local_planes; points beyond 4 sigma of it
+                                              // dropped as outliers), and count outliers in input
+                                              // points (see mls_mesh_bricks). Below, nothing changes.
   bool flip_inward_normals = true;            // flip every normal when they point inwards overall
                                               // (sum of (p - c) . n < 0, c the bbox centre)
   double halo_voxels = 24;                    // MLS over several processes: each keeps the points
@@ -88,8 +89,7 @@ struct Reconstruction {
   std::int64_t bricks = 0;        ///< MLS bricks that held part of the narrow band
   std::int64_t outliers = 0;      ///< MLS points dropped as outliers
   double noise = 0;               ///< MLS: the noise estimated (input units; 0 when not estimated)
-  bool noise_adapted = false;     ///< MLS: binning and support were set from the noise
-  double bin_voxels = 0;          ///< MLS: binning cell used, in voxels (0: not binned)
+  bool noise_adapted = false;     ///< MLS: the noise was averaged before binning (adapt_to_noise)
   std::vector<StageTime> stages;  ///< in order
   double total_seconds = 0;       ///< sum of the stages
 };
@@ -240,9 +240,9 @@ struct BrickMeshes {
 /// does, the returned parts are empty and resume->finished holds every finished brick.
 /// `counts` (optional, one per point: the input points each representative stands for): a point
 /// is then an outlier when the others within the support stand for fewer than
-/// outlier_neighbours x `mean_count` input points (a noisy scan binned coarsely puts a stray point
-/// alone in its cell, among cells of many points); without it, when fewer than
-/// outlier_neighbours other points lie there.
+/// outlier_neighbours x `mean_count` input points (a stray point of a noisy scan sits alone in
+/// its cell, among cells of several points); without it, when fewer than outlier_neighbours
+/// other points lie there.
 BrickMeshes mls_mesh_bricks(const PointCloud& oriented, const Grid3& grid, const ReconstructOptions& options,
                             double radius, double trim_distance, const std::vector<std::int64_t>& bricks,
                             const ReconstructProgress& progress = {}, const std::vector<char>* owned = nullptr,
