@@ -129,7 +129,11 @@ cv::Mat render_values(const geometry::Points& points, const Eigen::VectorXd& val
 }
 
 void label(cv::Mat& image, const std::string& text) {
-  cv::putText(image, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
+  // Scale 0.7, smaller when the text would run past the image's right edge.
+  int baseline = 0;
+  const int width = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.7, 2, &baseline).width;
+  const double scale = width > 0 ? std::min(0.7, 0.7 * (image.cols - 20) / double(width)) : 0.7;
+  cv::putText(image, text, cv::Point(10, 28), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
 }
 
 cv::Mat to_mat(const torch::Tensor& image) {
