@@ -19,6 +19,7 @@ vc3d_add_library(rendering
     src/point_splat.cpp
     src/fit_views.cpp
     src/nerf/grid_encoding.cpp
+    src/nerf/grid_mlp.cpp
     src/nerf/harmonic_embedding.cpp
     src/nerf/fields.cpp
     src/nerf/occupancy_grid.cpp

@@ -107,6 +107,97 @@ nlohmann::json appearance_experiment(const NerfRecipe& base, const rn::BlenderSp
   return out;
 }
 
+// FLOPs of one sample through the MLPs, forward: 2 in out a layer.
+double mlp_forward_flops(const rn::GridFieldOptions& f) {
+  const int e = f.grid.n_levels * f.grid.n_features, w = f.hidden_width, g = f.geo_features;
+  double flops = 2.0 * (e * w + w * (1 + g));
+  int in = g + f.sh_degree * f.sh_degree;
+  for (int j = 0; j < f.color_layers; ++j) {
+    flops += 2.0 * in * w;
+    in = w;
+  }
+  return flops + 2.0 * in * 3;
+}
+
+// Samples/s of a timed call, the best of `reps` (after one warm-up), n samples a call.
+template <typename F>
+double samples_per_second(std::int64_t n, int reps, F&& call) {
+  call();
+  double best = 1e30;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    call();
+    best = std::min(best, seconds_since(t0));
+  }
+  return n / best;
+}
+
+// The grid field's evaluation rate, fused kernel against the op graph, at 1 and `max_threads`
+// threads, on n samples uniform in the field's box (the shipped weights where present), with
+// FLOPs and table bytes per sample and the fraction of the measured matrix-product peak.
+nlohmann::json field_kernel_benchmark(const NerfRecipe& fast, std::int64_t n, int max_threads) {
+  auto field = rn::make_field(fast.field);
+  const fs::path weights = vc3d::tools::data_path(fast.shipped_weights);
+  if (fs::exists(weights)) rn::load_field_checkpoint(weights, *field, nullptr);
+  auto& grid_field = dynamic_cast<rn::GridField&>(*field);
+  const auto& f = fast.field.grid;
+  torch::manual_seed(5);
+  vr::FieldSamples s;
+  const auto lo = torch::tensor({f.aabb[0], f.aabb[1], f.aabb[2]}, torch::kFloat);
+  const auto hi = torch::tensor({f.aabb[3], f.aabb[4], f.aabb[5]}, torch::kFloat);
+  s.points = lo + (hi - lo) * torch::rand({n, 3});
+  s.directions = torch::randn({n, 3});
+  s.directions /= s.directions.norm(2, 1, true);
+  s.deltas = torch::full({n}, 0.01f);
+  const auto wc = torch::randn({n, 3}), wd = 1e-3 * torch::randn({n});
+  const double fwd = mlp_forward_flops(f);
+  const double enc = f.grid.n_levels * 8.0 * (2.0 * f.grid.n_features + 3.0);  // weights + FMAs
+  const double flops_fwd = fwd + enc, flops_train = 3 * fwd + 2 * enc;
+  const double table_bytes = f.grid.n_levels * 8.0 * f.grid.n_features * 4.0;
+  nlohmann::json out = {{"samples", n},
+                        {"field", field->describe()},
+                        {"flops_per_sample_forward", flops_fwd},
+                        {"flops_per_sample_forward_backward", flops_train},
+                        {"flops_note", "useful FLOPs: MLP 2 in out a layer forward, twice that backward; "
+                                       "the fused backward also recomputes the forward (not counted)"},
+                        {"table_bytes_per_sample_forward", table_bytes},
+                        {"table_bytes_per_sample_backward", 2 * table_bytes}};
+  nlohmann::json rows = nlohmann::json::array();
+  for (int threads : {1, max_threads}) {
+    vc3d::tools::configure_threads(threads);
+    // Matrix-product peak of these cores: 1024^3 float32 products.
+    const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
+    const double peak = 2.0 * 1024 * 1024 * 1024 * samples_per_second(1, 3, [&] { (void)torch::mm(a, b); });
+    nlohmann::json row = {{"threads", threads}, {"matmul_gflops", peak / 1e9}};
+    for (const auto kernel : {rn::FieldKernel::fused, rn::FieldKernel::ops}) {
+      grid_field.set_kernel(kernel);
+      const double forward = samples_per_second(n, 3, [&] {
+        torch::NoGradGuard g;
+        (void)field->forward(s);
+      });
+      const double train = samples_per_second(n, 3, [&] {
+        field->zero_grad();
+        const auto o = field->forward(s);
+        ((o.color * wc).sum() + (o.density * wd).sum()).backward();
+      });
+      const std::string k = rn::to_string(kernel);
+      row[k] = {{"forward_samples_per_second", forward},
+                {"forward_backward_samples_per_second", train},
+                {"forward_fraction_of_matmul_peak", forward * flops_fwd / peak},
+                {"forward_backward_fraction_of_matmul_peak", train * flops_train / peak}};
+    }
+    row["fused_over_ops_forward"] = row["fused"]["forward_samples_per_second"].get<double>() /
+                                    row["ops"]["forward_samples_per_second"].get<double>();
+    row["fused_over_ops_forward_backward"] =
+        row["fused"]["forward_backward_samples_per_second"].get<double>() /
+        row["ops"]["forward_backward_samples_per_second"].get<double>();
+    rows.push_back(row);
+  }
+  vc3d::tools::configure_threads(max_threads);
+  out["by_threads"] = rows;
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -119,6 +210,10 @@ int main(int argc, char** argv) {
   app.add_option("--train-steps", train_steps, "Timed training steps per field");
   app.add_option("--speed-views", speed_views, "Test views rendered for render speed");
   app.add_option("--threads", threads, "Threads (0: all cores)");
+  std::int64_t kernel_samples = 1 << 16;
+  app.add_option("--kernel-samples", kernel_samples,
+                 "Samples a call in the field-kernel benchmark, fused against the op graph (0: skip)")
+      ->check(CLI::Range(std::int64_t(0), std::int64_t(1) << 24));
   double appearance_minutes = 0;
   app.add_option("--appearance-minutes", appearance_minutes,
                  "Train the fast recipe this long with appearance off and affine on images of varying exposure (0: skip)")
@@ -127,6 +222,7 @@ int main(int argc, char** argv) {
     const int n_threads = vc3d::tools::configure_threads(threads);
     nlohmann::json out = {{"threads", n_threads}, {"image_size", {128, 128}}};
     const NerfRecipe fast = recipe_of("nerf_lego_fast.yaml"), mlp = recipe_of("nerf_lego.yaml");
+    if (kernel_samples > 0) out["field_kernel"] = field_kernel_benchmark(fast, kernel_samples, n_threads);
     const auto train = rn::load_blender_split(data, "train", fast.data);
     rn::BlenderOptions test_opts = fast.data;
     test_opts.max_views = std::max(eval_views, speed_views);
@@ -136,8 +232,10 @@ int main(int argc, char** argv) {
     // Training speed of both fields, each started from its shipped weights (so that the fast
     // field's occupancy grid is the trained scene's, as in the second half of training).
     nlohmann::json training;
-    for (const auto* r : {&fast, &mlp}) {
-      const std::string key = r == &fast ? "fast" : "mlp";
+    NerfRecipe fast_ops = fast;
+    fast_ops.field.grid.kernel = rn::FieldKernel::ops;
+    for (const NerfRecipe* r : {&fast, static_cast<const NerfRecipe*>(&fast_ops), &mlp}) {
+      const std::string key = r == &fast ? "fast" : r == &fast_ops ? "fast_op_graph" : "mlp";
       torch::manual_seed(1);
       rn::NerfTrainer trainer(rn::make_field(r->field), r->sampler, r->occupancy, r->train, pixels, o,
                               d, vc3d::tools::nerf::background_tensor(*r));
@@ -161,6 +259,9 @@ int main(int argc, char** argv) {
                        {"samples_per_second", samples / secs},
                        {"samples_per_ray", double(samples) / rays}};
     }
+    training["fused_over_op_graph_rays_per_second"] =
+        training["fast"]["rays_per_second"].get<double>() /
+        training["fast_op_graph"]["rays_per_second"].get<double>();
     training["fast_over_mlp_rays_per_second"] =
         training["fast"]["rays_per_second"].get<double>() / training["mlp"]["rays_per_second"].get<double>();
     out["training"] = training;

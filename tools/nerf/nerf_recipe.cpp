@@ -64,6 +64,7 @@ NerfRecipe read_recipe(Config& c) {
     g.geo_features = c.get<int>("implicit_function.geo_features", g.geo_features);
     g.sh_degree = c.get<int>("implicit_function.sh_degree", g.sh_degree);
     g.color_layers = c.get<int>("implicit_function.color_layers", g.color_layers);
+    g.kernel = rn::parse_field_kernel(c.get<std::string>("implicit_function.kernel", rn::to_string(g.kernel)));
   }
   rn::validate(f);
   // sampler

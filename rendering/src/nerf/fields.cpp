@@ -152,29 +152,42 @@ GridField::GridField(const GridFieldOptions& options) : options_(options) {
   color_mlp_ = register_module("color_mlp", color);
 }
 
-std::pair<torch::Tensor, torch::Tensor> GridField::geometry(const torch::Tensor& points) {
+std::pair<torch::Tensor, torch::Tensor> GridField::encode(const torch::Tensor& points) {
   TORCH_CHECK(points.dim() == 2 && points.size(1) == 3, "GridField: points must be (N, 3), got ",
               points.sizes());
   const auto unit = (points - aabb_min_) / aabb_size_;
-  const auto inside = ((unit >= 0) & (unit <= 1)).all(-1);
-  const auto encoded = grid_encode(unit.to(table_.scalar_type()), table_, options_.grid);
-  return {density_mlp_->forward(encoded), inside};
+  const auto inside = ((unit >= 0) & (unit <= 1)).all(-1).to(table_.scalar_type());
+  return {grid_encode(unit.to(table_.scalar_type()), table_, options_.grid), inside};
+}
+
+GridMlpParameters GridField::mlp_parameters() const {
+  return {density_mlp_->parameters(), color_mlp_->parameters()};
+}
+
+bool GridField::fused(const torch::Tensor& encoded) const {
+  return options_.kernel == FieldKernel::fused && encoded.device().is_cpu() &&
+         encoded.scalar_type() == torch::kFloat;
 }
 
 torch::Tensor GridField::density(const torch::Tensor& points) {
-  auto [h, inside] = geometry(points);
-  return torch::exp(h.select(1, 0).clamp_max(15.0)) * inside.to(h.scalar_type());
+  const auto [encoded, inside] = encode(points);
+  // The fused density is forward only: with a gradient wanted, the op graph.
+  if (fused(encoded) && !torch::GradMode::is_enabled()) {
+    return grid_density_fused(encoded, inside, mlp_parameters());
+  }
+  return grid_density_ops(encoded, inside, mlp_parameters());
 }
 
 FieldOutput GridField::forward(const FieldSamples& samples) {
   const auto [points, directions] = points_and_directions(samples, "GridField");
-  auto [h, inside] = geometry(points);
-  FieldOutput out;
-  out.density = torch::exp(h.select(1, 0).clamp_max(15.0)) * inside.to(h.scalar_type());
-  const auto sh = spherical_harmonics(directions, options_.sh_degree);
-  const auto features = torch::cat({h.narrow(1, 1, options_.geo_features), sh}, -1);
-  out.color = torch::sigmoid(color_mlp_->forward(features));
-  return out;
+  const auto [encoded, inside] = encode(points);
+  // The fused kernel gives no gradient to the directions: where one is wanted, the op graph.
+  const bool direction_grad = torch::GradMode::is_enabled() && directions.requires_grad();
+  if (fused(encoded) && !direction_grad) {
+    return grid_mlps_fused(encoded, directions, inside, mlp_parameters(), options_.sh_degree);
+  }
+  return grid_mlps_ops(encoded, directions.to(encoded.scalar_type()), inside, mlp_parameters(),
+                       options_.sh_degree);
 }
 
 std::string GridField::describe() const {

@@ -1,12 +1,16 @@
 #include "vc3d/rendering/nerf/grid_encoding.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <omp.h>
 
 #include <torch/autograd.h>
+
+#include "simd_clones.h"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -38,39 +42,138 @@ inline void locate(T p, int res, std::int64_t& cell, T& frac, bool& inside) {
   frac = q - T(c);
 }
 
+// The 8 corners of a point's cell at one level: table rows (offset included) and trilinear
+// weights, corner k = (k & 1, k >> 1 & 1, k >> 2 & 1). The per-axis terms of the index are
+// formed once (x, y P1, z P2 for a hashed level, whose row count is a power of two; x, y side,
+// z side^2 for a dense one), so that a corner costs two XORs or adds.
 template <typename T>
-void forward_kernel(const T* points, const T* table, T* out, std::int64_t n, int features,
-                    const std::vector<GridLevel>& levels) {
+struct Corners {
+  std::int64_t row[8];
+  T weight[8];
+};
+
+template <typename T>
+[[gnu::always_inline]] inline void corners_of(const T* p, const GridLevel& level, Corners<T>& out) {
+  std::int64_t c[3];
+  T w[3];
+  bool inside;
+  for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], inside);
+  std::uint64_t ax[2], ay[2], az[2];
+  if (level.hashed) {
+    for (int b = 0; b < 2; ++b) {
+      ax[b] = static_cast<std::uint32_t>(c[0] + b);
+      ay[b] = static_cast<std::uint32_t>(static_cast<std::uint32_t>(c[1] + b) * kPrime1);
+      az[b] = static_cast<std::uint32_t>(static_cast<std::uint32_t>(c[2] + b) * kPrime2);
+    }
+  } else {
+    const std::uint64_t side = static_cast<std::uint64_t>(level.resolution) + 1;
+    for (int b = 0; b < 2; ++b) {
+      ax[b] = static_cast<std::uint64_t>(c[0] + b);
+      ay[b] = static_cast<std::uint64_t>(c[1] + b) * side;
+      az[b] = static_cast<std::uint64_t>(c[2] + b) * side * side;
+    }
+  }
+  const std::uint64_t mask = static_cast<std::uint64_t>(level.rows) - 1;
+  const T wx[2] = {T(1) - w[0], w[0]}, wy[2] = {T(1) - w[1], w[1]}, wz[2] = {T(1) - w[2], w[2]};
+  for (int k = 0; k < 8; ++k) {
+    const int bx = k & 1, by = (k >> 1) & 1, bz = (k >> 2) & 1;
+    const std::uint64_t index =
+        level.hashed ? ((ax[bx] ^ ay[by] ^ az[bz]) & mask) : ax[bx] + ay[by] + az[bz];
+    out.row[k] = level.offset + static_cast<std::int64_t>(index);
+    out.weight[k] = wx[bx] * wy[by] * wz[bz];
+  }
+}
+
+// Samples per block of the forward pass: the block's output (block x L x F values) stays in L1
+// while the levels are visited one after the other.
+constexpr std::int64_t kForwardBlock = 256;
+
+template <typename T>
+[[gnu::always_inline]] inline void forward_body(const T* points, const T* table, T* out,
+                                                std::int64_t n, int features,
+                                                const std::vector<GridLevel>& levels) {
   const int n_levels = static_cast<int>(levels.size());
   const std::int64_t stride = static_cast<std::int64_t>(n_levels) * features;
+  const std::int64_t blocks = (n + kForwardBlock - 1) / kForwardBlock;
 #pragma omp parallel for schedule(static)
-  for (std::int64_t i = 0; i < n; ++i) {
-    const T* p = points + 3 * i;
-    T* o = out + stride * i;
+  for (std::int64_t block = 0; block < blocks; ++block) {
+    const std::int64_t begin = block * kForwardBlock, end = std::min(n, begin + kForwardBlock);
     for (int l = 0; l < n_levels; ++l) {
       const GridLevel& level = levels[l];
-      std::int64_t c[3];
-      T w[3];
-      bool inside;
-      for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], inside);
-      T acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // features <= 8 (validated)
-      for (int corner = 0; corner < 8; ++corner) {
-        const int bx = corner & 1, by = (corner >> 1) & 1, bz = (corner >> 2) & 1;
-        const T weight = (bx ? w[0] : T(1) - w[0]) * (by ? w[1] : T(1) - w[1]) *
-                         (bz ? w[2] : T(1) - w[2]);
-        const T* row =
-            table + (level.offset + vertex_index(level, c[0] + bx, c[1] + by, c[2] + bz)) * features;
-        for (int f = 0; f < features; ++f) acc[f] += weight * row[f];
+      for (std::int64_t i = begin; i < end; ++i) {
+        Corners<T> k;
+        corners_of(points + 3 * i, level, k);
+        T acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // features <= 8 (validated)
+        for (int corner = 0; corner < 8; ++corner) {
+          const T* row = table + k.row[corner] * features;
+          for (int f = 0; f < features; ++f) acc[f] += k.weight[corner] * row[f];
+        }
+        T* o = out + stride * i + l * features;
+        for (int f = 0; f < features; ++f) o[f] = acc[f];
       }
-      for (int f = 0; f < features; ++f) o[l * features + f] = acc[f];
     }
   }
 }
 
+// Gradient to the table, without atomics: a level's rows belong to one task, which visits all
+// samples in order, so the sums are the same whatever the number of threads and the level's
+// rows stay in cache while it runs (a hashed level of 2^16 x 2 floats is 512 KiB). Where there
+// are more threads than levels, each level's samples are split into `parts` ranges; part 0
+// adds into grad_table, the others into scratch rows reduced afterwards.
 template <typename T>
-void backward_kernel(const T* points, const T* table, const T* grad_out, T* grad_table,
-                     T* grad_points, std::int64_t n, int features,
-                     const std::vector<GridLevel>& levels) {
+[[gnu::always_inline]] inline void backward_table_body(const T* points, const T* grad_out,
+                                                       T* grad_table, std::int64_t n,
+                                                       int features,
+                                                       const std::vector<GridLevel>& levels) {
+  const int n_levels = static_cast<int>(levels.size());
+  const std::int64_t stride = static_cast<std::int64_t>(n_levels) * features;
+  const int threads = omp_get_max_threads();
+  const int parts = std::max(1, std::min<int>((threads + n_levels - 1) / n_levels,
+                                              static_cast<int>(std::min<std::int64_t>(n, 64))));
+  // scratch[l][part - 1]: rows of level l, for parts 1..parts-1.
+  std::vector<std::vector<std::vector<T>>> scratch(n_levels);
+  if (parts > 1) {
+    for (int l = 0; l < n_levels; ++l) {
+      scratch[l].assign(parts - 1, std::vector<T>(levels[l].rows * features, T(0)));
+    }
+  }
+  const int tasks = n_levels * parts;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int task = 0; task < tasks; ++task) {
+    // Finest levels first: their rows miss the cache most, so they take longest.
+    const int l = n_levels - 1 - task / parts;
+    const int part = task % parts;
+    const GridLevel& level = levels[l];
+    const std::int64_t begin = n * part / parts, end = n * (part + 1) / parts;
+    T* target = part == 0 ? grad_table : scratch[l][part - 1].data() - level.offset * features;
+    for (std::int64_t i = begin; i < end; ++i) {
+      Corners<T> k;
+      corners_of(points + 3 * i, level, k);
+      const T* g = grad_out + stride * i + l * features;
+      for (int corner = 0; corner < 8; ++corner) {
+        T* row = target + k.row[corner] * features;
+        for (int f = 0; f < features; ++f) row[f] += k.weight[corner] * g[f];
+      }
+    }
+  }
+  if (parts > 1) {
+#pragma omp parallel for schedule(static)
+    for (int l = 0; l < n_levels; ++l) {
+      T* row = grad_table + levels[l].offset * features;
+      for (int part = 1; part < parts; ++part) {
+        const std::vector<T>& s = scratch[l][part - 1];
+        for (std::size_t j = 0; j < s.size(); ++j) row[j] += s[j];
+      }
+    }
+  }
+}
+
+// Gradient to the points: per sample, summed over levels and corners (no shared writes).
+template <typename T>
+[[gnu::always_inline]] inline void backward_points_body(const T* points, const T* table,
+                                                        const T* grad_out, T* grad_points,
+                                                        std::int64_t n, int features,
+                                                        const std::vector<GridLevel>& levels) {
   const int n_levels = static_cast<int>(levels.size());
   const std::int64_t stride = static_cast<std::int64_t>(n_levels) * features;
 #pragma omp parallel for schedule(static)
@@ -84,35 +187,61 @@ void backward_kernel(const T* points, const T* table, const T* grad_out, T* grad
       std::int64_t c[3];
       T w[3];
       for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], inside[d]);
+      Corners<T> k;
+      corners_of(p, level, k);
       const T* gl = g + l * features;
       for (int corner = 0; corner < 8; ++corner) {
         const int b[3] = {corner & 1, (corner >> 1) & 1, (corner >> 2) & 1};
         T f1[3];  // per-axis linear weights of this corner
         for (int d = 0; d < 3; ++d) f1[d] = b[d] ? w[d] : T(1) - w[d];
-        const T weight = f1[0] * f1[1] * f1[2];
-        const std::int64_t row =
-            (level.offset + vertex_index(level, c[0] + b[0], c[1] + b[1], c[2] + b[2])) * features;
-        if (grad_table) {
-          for (int f = 0; f < features; ++f) {
-            const T v = weight * gl[f];
-#pragma omp atomic
-            grad_table[row + f] += v;
-          }
-        }
-        if (grad_points) {
-          T dot = 0;  // <grad_out, table row>
-          for (int f = 0; f < features; ++f) dot += gl[f] * table[row + f];
-          const T scale = T(level.resolution) * dot;
-          gp[0] += scale * (b[0] ? T(1) : T(-1)) * f1[1] * f1[2];
-          gp[1] += scale * (b[1] ? T(1) : T(-1)) * f1[0] * f1[2];
-          gp[2] += scale * (b[2] ? T(1) : T(-1)) * f1[0] * f1[1];
-        }
+        T dot = 0;  // <grad_out, table row>
+        const T* row = table + k.row[corner] * features;
+        for (int f = 0; f < features; ++f) dot += gl[f] * row[f];
+        const T scale = T(level.resolution) * dot;
+        gp[0] += scale * (b[0] ? T(1) : T(-1)) * f1[1] * f1[2];
+        gp[1] += scale * (b[1] ? T(1) : T(-1)) * f1[0] * f1[2];
+        gp[2] += scale * (b[2] ? T(1) : T(-1)) * f1[0] * f1[1];
       }
     }
-    if (grad_points) {
-      for (int d = 0; d < 3; ++d) grad_points[3 * i + d] = inside[d] ? gp[d] : T(0);
+    for (int d = 0; d < 3; ++d) grad_points[3 * i + d] = inside[d] ? gp[d] : T(0);
+  }
+}
+
+// float32 takes the AVX2/FMA clone where the CPU has it (simd_clones.h); double (tests,
+// references) the baseline.
+VC3D_SIMD_CLONES void forward_float(const float* points, const float* table, float* out,
+                                    std::int64_t n, int features,
+                                    const std::vector<GridLevel>& levels) {
+  forward_body(points, table, out, n, features, levels);
+}
+VC3D_SIMD_CLONES void backward_table_float(const float* points, const float* grad_out,
+                                           float* grad_table, std::int64_t n, int features,
+                                           const std::vector<GridLevel>& levels) {
+  backward_table_body(points, grad_out, grad_table, n, features, levels);
+}
+
+template <typename T>
+void forward_kernel(const T* points, const T* table, T* out, std::int64_t n, int features,
+                    const std::vector<GridLevel>& levels) {
+  if constexpr (std::is_same_v<T, float>) {
+    forward_float(points, table, out, n, features, levels);
+  } else {
+    forward_body(points, table, out, n, features, levels);
+  }
+}
+
+template <typename T>
+void backward_kernel(const T* points, const T* table, const T* grad_out, T* grad_table,
+                     T* grad_points, std::int64_t n, int features,
+                     const std::vector<GridLevel>& levels) {
+  if (grad_table) {
+    if constexpr (std::is_same_v<T, float>) {
+      backward_table_float(points, grad_out, grad_table, n, features, levels);
+    } else {
+      backward_table_body(points, grad_out, grad_table, n, features, levels);
     }
   }
+  if (grad_points) backward_points_body(points, table, grad_out, grad_points, n, features, levels);
 }
 
 void check_inputs(const torch::Tensor& points, const torch::Tensor& table,

@@ -23,6 +23,7 @@
 
 #include "vc3d/rendering/field.h"
 #include "vc3d/rendering/nerf/grid_encoding.h"
+#include "vc3d/rendering/nerf/grid_mlp.h"
 
 namespace vc3d::rendering::nerf {
 
@@ -55,6 +56,8 @@ struct GridFieldOptions {
   int sh_degree = 4;                 // spherical-harmonics bands of the direction (degree^2 values)
   int color_layers = 2;              // hidden layers of the colour MLP
   double init_scale = 1e-4;          // table initialised uniform in [-init_scale, init_scale]
+  FieldKernel kernel = FieldKernel::fused;  // the MLPs on the CPU (grid_mlp.h); not part of the
+                                            // architecture (describe() and checkpoints ignore it)
 };
 
 /// The two fields: GridField and HarmonicMlpField.
@@ -95,7 +98,9 @@ class HarmonicMlpField : public RadianceField {
 };
 
 /// The fast field. Points outside the aabb have zero density.
-/// Density is exp(h) (h clamped to <= 15), as in Instant-NGP.
+/// Density is exp(h) (h clamped to <= 15), as in Instant-NGP. On the CPU in float32 the MLPs run
+/// as one fused kernel (grid_mlp.h; GridFieldOptions::kernel), except where a gradient to the
+/// directions, or with the density alone any gradient, is wanted: there the op graph runs.
 class GridField : public RadianceField {
  public:
   explicit GridField(const GridFieldOptions& options = {});
@@ -103,10 +108,16 @@ class GridField : public RadianceField {
   FieldOutput forward(const FieldSamples& samples) override;
   std::string describe() const override;
   const GridFieldOptions& options() const { return options_; }
+  /// The MLPs' parameters (the tensors themselves, not copies), for grid_mlp.h's functions.
+  GridMlpParameters mlp_parameters() const;
+  /// Chooses the MLPs' implementation from now on (the parameters are unchanged).
+  void set_kernel(FieldKernel kernel) { options_.kernel = kernel; }
 
  private:
-  // (N, 1 + geo_features) raw density-MLP output and the inside-aabb mask (N).
-  std::pair<torch::Tensor, torch::Tensor> geometry(const torch::Tensor& points);
+  // (N, L F) grid encoding and the inside-aabb mask (N, float 0/1).
+  std::pair<torch::Tensor, torch::Tensor> encode(const torch::Tensor& points);
+  // Whether the fused kernel can take tensors like `encoded` (float32, CPU, option on).
+  bool fused(const torch::Tensor& encoded) const;
   GridFieldOptions options_;
   torch::Tensor table_, aabb_min_, aabb_size_;
   torch::nn::Sequential density_mlp_{nullptr}, color_mlp_{nullptr};
