@@ -3,6 +3,8 @@
 // time-stamped checkpoints of a `vc3d-nerf train` run. Prints JSON on stdout.
 //
 //   vc3d-bench-nerf --data ../shared/data/lego_400 [--run OUT_OF_TRAIN_FAST] [--eval-views 200]
+#include <dlfcn.h>
+
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -119,6 +121,15 @@ double mlp_forward_flops(const rn::GridFieldOptions& f) {
   return flops + 2.0 * in * 3;
 }
 
+// Threads of libtorch and OpenMP, and of OpenBLAS where it is the BLAS (its own pool, which
+// at::set_num_threads does not cap): the op graph's matrix products then use as many cores as
+// the fused kernel does.
+void set_threads_everywhere(int threads) {
+  vc3d::tools::configure_threads(threads);
+  using SetThreads = void (*)(int);
+  if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(threads);
+}
+
 // Samples/s of a timed call, the best of `reps` (after one warm-up), n samples a call.
 template <typename F>
 double samples_per_second(std::int64_t n, int reps, F&& call) {
@@ -164,18 +175,18 @@ nlohmann::json field_kernel_benchmark(const NerfRecipe& fast, std::int64_t n, in
                         {"table_bytes_per_sample_backward", 2 * table_bytes}};
   nlohmann::json rows = nlohmann::json::array();
   for (int threads : {1, max_threads}) {
-    vc3d::tools::configure_threads(threads);
+    set_threads_everywhere(threads);
     // Matrix-product peak of these cores: 1024^3 float32 products.
     const auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
     const double peak = 2.0 * 1024 * 1024 * 1024 * samples_per_second(1, 3, [&] { (void)torch::mm(a, b); });
     nlohmann::json row = {{"threads", threads}, {"matmul_gflops", peak / 1e9}};
     for (const auto kernel : {rn::FieldKernel::fused, rn::FieldKernel::ops}) {
       grid_field.set_kernel(kernel);
-      const double forward = samples_per_second(n, 3, [&] {
+      const double forward = samples_per_second(n, 5, [&] {
         torch::NoGradGuard g;
         (void)field->forward(s);
       });
-      const double train = samples_per_second(n, 3, [&] {
+      const double train = samples_per_second(n, 5, [&] {
         field->zero_grad();
         const auto o = field->forward(s);
         ((o.color * wc).sum() + (o.density * wd).sum()).backward();
@@ -193,8 +204,46 @@ nlohmann::json field_kernel_benchmark(const NerfRecipe& fast, std::int64_t n, in
         row["ops"]["forward_backward_samples_per_second"].get<double>();
     rows.push_back(row);
   }
-  vc3d::tools::configure_threads(max_threads);
+  set_threads_everywhere(max_threads);
   out["by_threads"] = rows;
+  // Where the fused path's time goes, at max_threads: the encoding and the MLPs, forward and
+  // backward, each timed alone on the same samples.
+  grid_field.set_kernel(rn::FieldKernel::fused);
+  const auto unit = ((s.points - lo) / (hi - lo)).contiguous();
+  const auto inside = torch::ones({n});
+  const auto table = grid_field.named_parameters()["table"];
+  const auto mlps = grid_field.mlp_parameters();
+  torch::Tensor encoded;
+  {
+    torch::NoGradGuard g;
+    encoded = rn::grid_encode(unit, table, f.grid);
+  }
+  const double encode_forward = samples_per_second(n, 5, [&] {
+    torch::NoGradGuard g;
+    (void)rn::grid_encode(unit, table, f.grid);
+  });
+  const double encode_train = samples_per_second(n, 5, [&] {
+    grid_field.zero_grad();
+    (rn::grid_encode(unit, table, f.grid) * encoded).sum().backward();
+  });
+  const double mlp_forward = samples_per_second(n, 5, [&] {
+    torch::NoGradGuard g;
+    (void)rn::grid_mlps_fused(encoded, s.directions, inside, mlps, f.sh_degree);
+  });
+  const auto e = encoded.detach().requires_grad_(true);
+  const double mlp_train = samples_per_second(n, 5, [&] {
+    grid_field.zero_grad();
+    const auto o = rn::grid_mlps_fused(e, s.directions, inside, mlps, f.sh_degree);
+    ((o.color * wc).sum() + (o.density * wd).sum()).backward();
+  });
+  out["fused_stages_samples_per_second"] = {
+      {"threads", max_threads},
+      {"encoding_forward", encode_forward},
+      {"encoding_forward_backward", encode_train},
+      {"mlps_forward", mlp_forward},
+      {"mlps_forward_backward", mlp_train},
+      {"mlps_forward_backward_fraction_of_matmul_peak",
+       mlp_train * 3 * fwd / rows.back()["matmul_gflops"].get<double>() / 1e9}};
   return out;
 }
 

@@ -3,6 +3,7 @@
 // networks of the recipes' sizes and of odd sizes, with samples outside the box, densities at
 // the clamp, blocks that do not fill, and the GridField using either implementation.
 #include <cstdint>
+#include <filesystem>
 #include <vector>
 
 #include <boost/test/unit_test.hpp>
@@ -10,6 +11,7 @@
 #include "compare_tensor.h"
 #include "vc3d/rendering/nerf/fields.h"
 #include "vc3d/rendering/nerf/grid_mlp.h"
+#include "vc3d/rendering/nerf/trainer.h"
 
 namespace rn = vc3d::rendering::nerf;
 using vc3d::testing::all_close;
@@ -159,18 +161,14 @@ BOOST_AUTO_TEST_CASE(density_alone_matches_and_refuses_gradients) {
   BOOST_CHECK_THROW(rn::grid_density_fused(in.encoded, in.inside, p), c10::Error);
 }
 
-BOOST_AUTO_TEST_CASE(grid_field_gives_the_same_with_either_kernel) {
-  rn::GridFieldOptions o;
-  o.grid.n_levels = 4;
-  o.grid.log2_table_size = 10;
-  o.grid.max_resolution = 64;
-  o.init_scale = 0.5;  // a table far from zero, so that the encoding matters
-  torch::manual_seed(8);
-  rn::GridField field(o);
-  const std::int64_t n = 300;
+// The field's outputs and its parameters' gradients with the fused kernel and with the op graph,
+// on n samples uniform in `box` (min xyz, max xyz) enlarged by 10% (some outside).
+void check_field_kernels(rn::GridField& field, const std::array<double, 6>& box, std::int64_t n) {
   vc3d::rendering::FieldSamples s;
-  s.points = 2.0 * torch::rand({n, 3}) - 1.0;
-  s.points[0] = torch::tensor({1.7f, 0.0f, 0.0f});  // outside the aabb
+  const auto lo = torch::tensor({box[0], box[1], box[2]}, torch::kFloat);
+  const auto hi = torch::tensor({box[3], box[4], box[5]}, torch::kFloat);
+  s.points = lo - 0.1 * (hi - lo) + 1.2 * (hi - lo) * torch::rand({n, 3});
+  s.points[0] = hi + 0.5;  // outside the aabb
   s.directions = unit_rows(torch::randn({n, 3}));
   s.deltas = torch::full({n}, 0.01);
   const auto wc = torch::randn({n, 3});
@@ -197,6 +195,30 @@ BOOST_AUTO_TEST_CASE(grid_field_gives_the_same_with_either_kernel) {
       BOOST_TEST(all_close(grads[0][j], grads[1][j], 1e-5 * scale, 1e-4));
     }
   }
+}
+
+BOOST_AUTO_TEST_CASE(grid_field_gives_the_same_with_either_kernel) {
+  rn::GridFieldOptions o;
+  o.grid.n_levels = 4;
+  o.grid.log2_table_size = 10;
+  o.grid.max_resolution = 64;
+  o.aabb = {-1, -1, -1, 1, 1, 1};
+  o.init_scale = 0.5;  // a table far from zero, so that the encoding matters
+  torch::manual_seed(8);
+  rn::GridField field(o);
+  check_field_kernels(field, o.aabb, 300);
+}
+
+BOOST_AUTO_TEST_CASE(shipped_lego_weights_give_the_same_with_either_kernel) {
+  // The fast recipe's field (configs/nerf_lego_fast.yaml) with its shipped weights: densities up
+  // to the clamp, trained ReLU patterns.
+  rn::GridFieldOptions o;
+  o.aabb = {-0.8, -1.3, -0.5, 0.8, 1.3, 1.2};
+  o.color_layers = 1;
+  rn::GridField field(o);
+  rn::load_field_checkpoint(std::filesystem::path(VC3D_DATA_DIR) / "nerf" / "lego_fast.pt", field, nullptr);
+  torch::manual_seed(10);
+  check_field_kernels(field, o.aabb, 4000);
 }
 
 BOOST_AUTO_TEST_CASE(bad_input_is_rejected) {

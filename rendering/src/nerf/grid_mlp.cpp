@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -12,6 +13,10 @@
 
 #include "simd_clones.h"
 #include "vc3d/rendering/nerf/harmonic_embedding.h"
+
+// The v8 helpers are always inlined into their callers, so the baseline clone's note that AVX
+// vectors change the calling convention does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace vc3d::rendering::nerf {
 namespace {
@@ -50,54 +55,113 @@ Layer pack(const torch::Tensor& weight, const torch::Tensor& bias) {
   return l;
 }
 
-// y[i][0:Mp] = bias + sum_{k < K} x[i][k] B[k][0:Mp] for i < rows; B is K x Mp, Mp a multiple of
-// 8. Chunks of 32 and 8 outputs stay in registers across k (the inner loops are fixed-size and
-// vectorised by the compiler).
-template <int kChunk>
+// Eight floats as one GCC vector: an AVX register in the x86-64-v3 clone, two SSE registers in
+// the baseline one. Loads and stores through memcpy are unaligned.
+typedef float v8 __attribute__((vector_size(32)));
+[[gnu::always_inline]] inline v8 load8(const float* p) {
+  v8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+[[gnu::always_inline]] inline void store8(float* p, v8 v) { std::memcpy(p, &v, sizeof v); }
+
+// The products below keep a chunk of V vectors (8 V outputs) in registers and split the
+// reduction into S = 8 / V interleaved partial sums: 8 independent FMA chains, which hide the
+// FMA latency (4 to 5 cycles at two FMAs a cycle). Chunks of 4, 2 and 1 vectors cover any width
+// that is a multiple of 8.
+
+// y[0:8V] = bias + sum_{k < K} x[k] B[k][0:8V] (B's rows ldb apart).
+template <int V>
 [[gnu::always_inline]] inline void chunk_nn(const float* x, int K, const float* B, int ldb,
                                             const float* bias, float* y) {
-  float acc[kChunk];
-  for (int j = 0; j < kChunk; ++j) acc[j] = bias ? bias[j] : 0.0f;
-  for (int k = 0; k < K; ++k) {
-    const float a = x[k];
-    const float* b = B + static_cast<std::size_t>(k) * ldb;
-    for (int j = 0; j < kChunk; ++j) acc[j] += a * b[j];
+  constexpr int S = 8 / V;
+  v8 acc[S][V];
+#pragma GCC unroll 8
+  for (int s = 0; s < S; ++s)
+#pragma GCC unroll 4
+    for (int v = 0; v < V; ++v) acc[s][v] = v8{};
+  int k = 0;
+  for (; k + S <= K; k += S) {
+#pragma GCC unroll 8
+    for (int s = 0; s < S; ++s) {
+      const float* b = B + static_cast<std::size_t>(k + s) * ldb;
+      const v8 a = v8{} + x[k + s];
+#pragma GCC unroll 4
+      for (int v = 0; v < V; ++v) acc[s][v] += a * load8(b + 8 * v);
+    }
   }
-  for (int j = 0; j < kChunk; ++j) y[j] = acc[j];
+  for (; k < K; ++k) {
+    const float* b = B + static_cast<std::size_t>(k) * ldb;
+    const v8 a = v8{} + x[k];
+#pragma GCC unroll 4
+    for (int v = 0; v < V; ++v) acc[0][v] += a * load8(b + 8 * v);
+  }
+#pragma GCC unroll 4
+  for (int v = 0; v < V; ++v) {
+    v8 r = bias ? load8(bias + 8 * v) : v8{};
+#pragma GCC unroll 8
+    for (int s = 0; s < S; ++s) r += acc[s][v];
+    store8(y + 8 * v, r);
+  }
 }
 
+// y[i][0:Mp] = bias + sum_{k < K} x[i][k] B[k][0:Mp] for i < rows; B is K x Mp.
 [[gnu::always_inline]] inline void gemm_nn(const float* x, int ldx, int rows, int K,
                                            const float* B, int Mp, const float* bias, float* y,
                                            int ldy) {
   for (int i = 0; i < rows; ++i) {
+    const float* xi = x + i * ldx;
+    float* yi = y + i * ldy;
     int m = 0;
-    for (; m + 32 <= Mp; m += 32)
-      chunk_nn<32>(x + i * ldx, K, B + m, Mp, bias ? bias + m : nullptr, y + i * ldy + m);
-    for (; m < Mp; m += 8)
-      chunk_nn<8>(x + i * ldx, K, B + m, Mp, bias ? bias + m : nullptr, y + i * ldy + m);
+    for (; m + 32 <= Mp; m += 32) chunk_nn<4>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
+    for (; m + 16 <= Mp; m += 16) chunk_nn<2>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
+    for (; m < Mp; m += 8) chunk_nn<1>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
+  }
+}
+
+// g[0:8V] += sum_{i < rows} x[i][k] dy[i][0:8V].
+template <int V>
+[[gnu::always_inline]] inline void chunk_tn(const float* x, int ldx, int rows, int k,
+                                            const float* dy, int ldd, float* g) {
+  constexpr int S = 8 / V;
+  v8 acc[S][V];
+#pragma GCC unroll 8
+  for (int s = 0; s < S; ++s)
+#pragma GCC unroll 4
+    for (int v = 0; v < V; ++v) acc[s][v] = v8{};
+  int i = 0;
+  for (; i + S <= rows; i += S) {
+#pragma GCC unroll 8
+    for (int s = 0; s < S; ++s) {
+      const v8 a = v8{} + x[(i + s) * ldx + k];
+      const float* d = dy + (i + s) * ldd;
+#pragma GCC unroll 4
+      for (int v = 0; v < V; ++v) acc[s][v] += a * load8(d + 8 * v);
+    }
+  }
+  for (; i < rows; ++i) {
+    const v8 a = v8{} + x[i * ldx + k];
+    const float* d = dy + i * ldd;
+#pragma GCC unroll 4
+    for (int v = 0; v < V; ++v) acc[0][v] += a * load8(d + 8 * v);
+  }
+#pragma GCC unroll 4
+  for (int v = 0; v < V; ++v) {
+    v8 r = load8(g + 8 * v);
+#pragma GCC unroll 8
+    for (int s = 0; s < S; ++s) r += acc[s][v];
+    store8(g + 8 * v, r);
   }
 }
 
 // G[k][0:Mp] += sum_{i < rows} x[i][k] dy[i][0:Mp] for k < K (a weight's gradient, transposed).
-template <int kChunk>
-[[gnu::always_inline]] inline void chunk_tn(const float* x, int ldx, int rows, int k,
-                                            const float* dy, int ldd, float* g) {
-  float acc[kChunk];
-  for (int j = 0; j < kChunk; ++j) acc[j] = g[j];
-  for (int i = 0; i < rows; ++i) {
-    const float a = x[i * ldx + k];
-    const float* d = dy + i * ldd;
-    for (int j = 0; j < kChunk; ++j) acc[j] += a * d[j];
-  }
-  for (int j = 0; j < kChunk; ++j) g[j] = acc[j];
-}
-
 [[gnu::always_inline]] inline void gemm_tn_acc(const float* x, int ldx, int rows, int K,
                                                const float* dy, int ldd, int Mp, float* G) {
   for (int k = 0; k < K; ++k) {
     int m = 0;
-    for (; m + 32 <= Mp; m += 32) chunk_tn<32>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
-    for (; m < Mp; m += 8) chunk_tn<8>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
+    for (; m + 32 <= Mp; m += 32) chunk_tn<4>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
+    for (; m + 16 <= Mp; m += 16) chunk_tn<2>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
+    for (; m < Mp; m += 8) chunk_tn<1>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
   }
 }
 
