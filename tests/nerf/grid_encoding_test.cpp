@@ -3,8 +3,10 @@
 // differences in double, to the table and to the points).
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 #include <boost/test/unit_test.hpp>
+#include <omp.h>
 
 #include "compare_tensor.h"
 #include "vc3d/rendering/nerf/grid_encoding.h"
@@ -120,6 +122,30 @@ BOOST_AUTO_TEST_CASE(gradients_match_finite_differences) {
   auto loss_torch = [&](const torch::Tensor& p) { return (rn::grid_encode_torch(p, table, o) * weights).sum(); };
   BOOST_TEST(all_close(vc3d::testing::autograd_gradient(loss_torch, points),
                        vc3d::testing::autograd_gradient(loss_points, points), 1e-9));
+}
+
+BOOST_AUTO_TEST_CASE(table_gradient_is_the_same_for_any_thread_count) {
+  // Each level's rows are summed by one task in sample order: bit for bit the same for 1 and 2
+  // threads (4 levels); with 8 threads each level's samples are split in two parts summed into
+  // scratch rows (another order, equal to rounding).
+  torch::manual_seed(5);
+  const auto o = small_options();
+  const auto points = torch::rand({500, 3}, torch::kDouble);
+  const auto weights = torch::randn({500, o.n_levels * o.n_features}, torch::kDouble);
+  const int saved = omp_get_max_threads();
+  std::vector<torch::Tensor> grads;
+  for (int threads : {1, 2, 8}) {
+    omp_set_num_threads(threads);
+    auto table = torch::randn({rn::grid_encoding_rows(o), 2}, torch::kDouble);
+    torch::manual_seed(6);  // the same table every time
+    table = torch::randn_like(table).requires_grad_(true);
+    (rn::grid_encode(points, table, o) * weights).sum().backward();
+    grads.push_back(table.grad().clone());
+  }
+  omp_set_num_threads(saved);
+  BOOST_TEST(torch::equal(grads[0], grads[1]));
+  BOOST_TEST(all_close(grads[2], grads[0], 1e-12));
+  BOOST_TEST(grads[0].abs().sum().item<double>() > 0.0);
 }
 
 BOOST_AUTO_TEST_CASE(points_outside_get_no_gradient) {

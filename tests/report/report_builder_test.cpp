@@ -109,6 +109,9 @@ Fixture make_fixture(const fs::path& root) {
   write(r / "bench-nerf" / "command.txt", "vc3d-bench-nerf --data d --eval-views 1\n");
   write(r / "bench-nerf" / "result.json", R"({"threads": 2, "training": {"fast": {"rays_per_second": 1000}},
       "rendering": {"fast_with_grid": {"rays_per_second": 90000, "samples_per_ray": 20, "psnr": 33.0}},
+      "field_kernel": {"by_threads": [{"threads": 2, "fused_over_ops_forward_backward": 1.72,
+          "fused": {"forward_backward_samples_per_second": 1745580, "forward_backward_fraction_of_matmul_peak": 0.223},
+          "ops": {"forward_backward_samples_per_second": 1012725}}]},
       "psnr_against_time": [{"checkpoint": "checkpoint_2min", "train_seconds": 120, "test_psnr": 28.0},
                             {"checkpoint": "checkpoint_1min", "train_seconds": 60, "test_psnr": 23.0}]})");
 
@@ -420,6 +423,10 @@ BOOST_AUTO_TEST_CASE(page_is_self_contained_and_ordered_like_the_course) {
   const std::string& md = b.md;
   BOOST_TEST(md.find("| mls-d1 | mls | 1 |") != std::string::npos);
   BOOST_TEST(md.find("| clean_hausdorff | clean | hausdorff |") != std::string::npos);
+  // The NeRF field kernel's table: one row a thread count, the ratio and the share of the peak.
+  const auto kernel = md.find("fused kernel against the op graph");
+  BOOST_TEST(kernel != std::string::npos);
+  BOOST_TEST(md.find("| 1.72 | 0.223 |", kernel) != std::string::npos);
   BOOST_TEST(md.find("](assets/render_box/grid_vis.png)") != std::string::npos);
   BOOST_TEST(md.find("](assets/reference/grid_vis.png)") != std::string::npos);
   BOOST_TEST(fs::exists(b.summary.html.parent_path() / "assets" / "render_box" / "grid_vis.png"));

@@ -361,6 +361,22 @@ void nerf_part(Page& page, const Runs& runs, std::vector<std::vector<std::string
       t.label = run_label(*bench, b);
       page.table(t);
     }
+    const json k = json_with_key(*bench, "field_kernel");
+    if (k.is_object() && k["field_kernel"].is_object() && k["field_kernel"]["by_threads"].is_array()) {
+      TableSpec t;
+      t.title = "NeRF grid field on the CPU: fused kernel against the op graph";
+      t.columns = {"threads", "fused fwd+bwd samples/s", "op graph fwd+bwd samples/s", "fused / op graph",
+                   "fused share of the matmul peak"};
+      for (const auto& row : k["field_kernel"]["by_threads"]) {
+        t.rows.push_back({num(number_at(row, "threads"), 0),
+                          num(number_at(row, "fused/forward_backward_samples_per_second"), 0),
+                          num(number_at(row, "ops/forward_backward_samples_per_second"), 0),
+                          num(number_at(row, "fused_over_ops_forward_backward"), 2),
+                          num(number_at(row, "fused/forward_backward_fraction_of_matmul_peak"), 3)});
+      }
+      t.label = run_label(*bench, k);
+      page.table(t);
+    }
   }
 }
 

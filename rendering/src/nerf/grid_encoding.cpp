@@ -145,13 +145,14 @@ template <typename T>
     const int part = task % parts;
     const GridLevel& level = levels[l];
     const std::int64_t begin = n * part / parts, end = n * (part + 1) / parts;
-    T* target = part == 0 ? grad_table : scratch[l][part - 1].data() - level.offset * features;
+    // Rows of this level: in grad_table (part 0) or in this part's scratch rows.
+    T* target = part == 0 ? grad_table + level.offset * features : scratch[l][part - 1].data();
     for (std::int64_t i = begin; i < end; ++i) {
       Corners<T> k;
       corners_of(points + 3 * i, level, k);
       const T* g = grad_out + stride * i + l * features;
       for (int corner = 0; corner < 8; ++corner) {
-        T* row = target + k.row[corner] * features;
+        T* row = target + (k.row[corner] - level.offset) * features;
         for (int f = 0; f < features; ++f) row[f] += k.weight[corner] * g[f];
       }
     }

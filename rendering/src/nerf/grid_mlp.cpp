@@ -70,38 +70,40 @@ typedef float v8 __attribute__((vector_size(32)));
 // FMA latency (4 to 5 cycles at two FMAs a cycle). Chunks of 4, 2 and 1 vectors cover any width
 // that is a multiple of 8.
 
-// y[0:8V] = bias + sum_{k < K} x[k] B[k][0:8V] (B's rows ldb apart).
+// out[0:8V] = start[0:8V] (0 where start is null) + sum_{t < T} a[t sa] r[t sr + 0:8V] (out may
+// be start): a row of x B (t over x's columns) and a chunk of a weight gradient x^T dy (t over
+// the block's samples).
 template <int V>
-[[gnu::always_inline]] inline void chunk_nn(const float* x, int K, const float* B, int ldb,
-                                            const float* bias, float* y) {
+[[gnu::always_inline]] inline void chunk_sum(const float* a, int sa, const float* r, int sr, int T,
+                                             const float* start, float* out) {
   constexpr int S = 8 / V;
   v8 acc[S][V];
 #pragma GCC unroll 8
   for (int s = 0; s < S; ++s)
 #pragma GCC unroll 4
     for (int v = 0; v < V; ++v) acc[s][v] = v8{};
-  int k = 0;
-  for (; k + S <= K; k += S) {
+  int t = 0;
+  for (; t + S <= T; t += S) {
 #pragma GCC unroll 8
     for (int s = 0; s < S; ++s) {
-      const float* b = B + static_cast<std::size_t>(k + s) * ldb;
-      const v8 a = v8{} + x[k + s];
+      const float* row = r + static_cast<std::size_t>(t + s) * sr;
+      const v8 w = v8{} + a[static_cast<std::size_t>(t + s) * sa];
 #pragma GCC unroll 4
-      for (int v = 0; v < V; ++v) acc[s][v] += a * load8(b + 8 * v);
+      for (int v = 0; v < V; ++v) acc[s][v] += w * load8(row + 8 * v);
     }
   }
-  for (; k < K; ++k) {
-    const float* b = B + static_cast<std::size_t>(k) * ldb;
-    const v8 a = v8{} + x[k];
+  for (; t < T; ++t) {
+    const float* row = r + static_cast<std::size_t>(t) * sr;
+    const v8 w = v8{} + a[static_cast<std::size_t>(t) * sa];
 #pragma GCC unroll 4
-    for (int v = 0; v < V; ++v) acc[0][v] += a * load8(b + 8 * v);
+    for (int v = 0; v < V; ++v) acc[0][v] += w * load8(row + 8 * v);
   }
 #pragma GCC unroll 4
   for (int v = 0; v < V; ++v) {
-    v8 r = bias ? load8(bias + 8 * v) : v8{};
+    v8 sum = start ? load8(start + 8 * v) : v8{};
 #pragma GCC unroll 8
-    for (int s = 0; s < S; ++s) r += acc[s][v];
-    store8(y + 8 * v, r);
+    for (int s = 0; s < S; ++s) sum += acc[s][v];
+    store8(out + 8 * v, sum);
   }
 }
 
@@ -113,44 +115,9 @@ template <int V>
     const float* xi = x + i * ldx;
     float* yi = y + i * ldy;
     int m = 0;
-    for (; m + 32 <= Mp; m += 32) chunk_nn<4>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
-    for (; m + 16 <= Mp; m += 16) chunk_nn<2>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
-    for (; m < Mp; m += 8) chunk_nn<1>(xi, K, B + m, Mp, bias ? bias + m : nullptr, yi + m);
-  }
-}
-
-// g[0:8V] += sum_{i < rows} x[i][k] dy[i][0:8V].
-template <int V>
-[[gnu::always_inline]] inline void chunk_tn(const float* x, int ldx, int rows, int k,
-                                            const float* dy, int ldd, float* g) {
-  constexpr int S = 8 / V;
-  v8 acc[S][V];
-#pragma GCC unroll 8
-  for (int s = 0; s < S; ++s)
-#pragma GCC unroll 4
-    for (int v = 0; v < V; ++v) acc[s][v] = v8{};
-  int i = 0;
-  for (; i + S <= rows; i += S) {
-#pragma GCC unroll 8
-    for (int s = 0; s < S; ++s) {
-      const v8 a = v8{} + x[(i + s) * ldx + k];
-      const float* d = dy + (i + s) * ldd;
-#pragma GCC unroll 4
-      for (int v = 0; v < V; ++v) acc[s][v] += a * load8(d + 8 * v);
-    }
-  }
-  for (; i < rows; ++i) {
-    const v8 a = v8{} + x[i * ldx + k];
-    const float* d = dy + i * ldd;
-#pragma GCC unroll 4
-    for (int v = 0; v < V; ++v) acc[0][v] += a * load8(d + 8 * v);
-  }
-#pragma GCC unroll 4
-  for (int v = 0; v < V; ++v) {
-    v8 r = load8(g + 8 * v);
-#pragma GCC unroll 8
-    for (int s = 0; s < S; ++s) r += acc[s][v];
-    store8(g + 8 * v, r);
+    for (; m + 32 <= Mp; m += 32) chunk_sum<4>(xi, 1, B + m, Mp, K, bias ? bias + m : nullptr, yi + m);
+    for (; m + 16 <= Mp; m += 16) chunk_sum<2>(xi, 1, B + m, Mp, K, bias ? bias + m : nullptr, yi + m);
+    for (; m < Mp; m += 8) chunk_sum<1>(xi, 1, B + m, Mp, K, bias ? bias + m : nullptr, yi + m);
   }
 }
 
@@ -159,9 +126,10 @@ template <int V>
                                                const float* dy, int ldd, int Mp, float* G) {
   for (int k = 0; k < K; ++k) {
     int m = 0;
-    for (; m + 32 <= Mp; m += 32) chunk_tn<4>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
-    for (; m + 16 <= Mp; m += 16) chunk_tn<2>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
-    for (; m < Mp; m += 8) chunk_tn<1>(x, ldx, rows, k, dy + m, ldd, G + k * Mp + m);
+    float* g = G + k * Mp;
+    for (; m + 32 <= Mp; m += 32) chunk_sum<4>(x + k, ldx, dy + m, ldd, rows, g + m, g + m);
+    for (; m + 16 <= Mp; m += 16) chunk_sum<2>(x + k, ldx, dy + m, ldd, rows, g + m, g + m);
+    for (; m < Mp; m += 8) chunk_sum<1>(x + k, ldx, dy + m, ldd, rows, g + m, g + m);
   }
 }
 
