@@ -45,19 +45,21 @@ inline void locate(T p, int res, std::int64_t& cell, T& frac, bool& inside) {
 // The 8 corners of a point's cell at one level: table rows (offset included) and trilinear
 // weights, corner k = (k & 1, k >> 1 & 1, k >> 2 & 1). The per-axis terms of the index are
 // formed once (x, y P1, z P2 for a hashed level, whose row count is a power of two; x, y side,
-// z side^2 for a dense one), so that a corner costs two XORs or adds.
+// z side^2 for a dense one), so that a corner costs two XORs or adds. The per-axis fractions and
+// inside flags (locate()) come with them for the gradient to the points.
 template <typename T>
 struct Corners {
   std::int64_t row[8];
   T weight[8];
+  T frac[3];
+  bool inside[3];
 };
 
 template <typename T>
 [[gnu::always_inline]] inline void corners_of(const T* p, const GridLevel& level, Corners<T>& out) {
   std::int64_t c[3];
-  T w[3];
-  bool inside;
-  for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], inside);
+  T* w = out.frac;
+  for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], out.inside[d]);
   std::uint64_t ax[2], ay[2], az[2];
   if (level.hashed) {
     for (int b = 0; b < 2; ++b) {
@@ -182,14 +184,13 @@ template <typename T>
     const T* p = points + 3 * i;
     const T* g = grad_out + stride * i;
     T gp[3] = {0, 0, 0};
-    bool inside[3] = {true, true, true};
+    bool inside[3] = {true, true, true};  // the same at every level: whether p[d] is in [0, 1]
     for (int l = 0; l < n_levels; ++l) {
       const GridLevel& level = levels[l];
-      std::int64_t c[3];
-      T w[3];
-      for (int d = 0; d < 3; ++d) locate(p[d], level.resolution, c[d], w[d], inside[d]);
       Corners<T> k;
       corners_of(p, level, k);
+      const T* w = k.frac;
+      for (int d = 0; d < 3; ++d) inside[d] = k.inside[d];
       const T* gl = g + l * features;
       for (int corner = 0; corner < 8; ++corner) {
         const int b[3] = {corner & 1, (corner >> 1) & 1, (corner >> 2) & 1};

@@ -176,7 +176,6 @@ struct Activations {
     for (int j = 0; j < n; ++j) acts[j + 1].assign(kBlock * net.layers[j].out_pad, 0.0f);
     acts[n + 1].assign(kBlock * net.layers[2].in_pad, 0.0f);  // colour input x
   }
-  float* in(int layer) { return acts[layer].data(); }
 };
 
 // Forward of one block of `rows` samples; fills every activation. x (the colour input) lives in
